@@ -104,12 +104,19 @@ class DEM(_Section):
 
 
 class Settle(_Section):
-    """Pre-charge: insert without overlaps from the top, settle under gravity."""
+    """Pre-charge: insert without overlaps from the top, settle under gravity.
+
+    With ``fill_friction`` or ``fill_rolling_friction`` set, the charge first
+    settles with those frictions (a denser packing), then again with the
+    contact section's (`tuyere.particles.settle.settle`).
+    """
 
     fill_height: float | None = Field(None, gt=0, description="top of the insertion region, m; default the domain height")
     kinetic_energy_threshold: float = Field(1.0e-6, gt=0, description="settled when mean KE per particle < this, J")
     max_time: float = Field(6.0, gt=0, description="give up settling after this simulated time, s")
     check_interval: float = Field(0.05, gt=0, description="simulated time between settled checks, s")
+    fill_friction: float | None = Field(None, ge=0, description="sliding friction (particle and wall) while the charge first settles; default contact's")
+    fill_rolling_friction: float | None = Field(None, ge=0, description="rolling friction while the charge first settles; default contact's")
 
 
 class Gas(_Section):

@@ -18,6 +18,21 @@ if TYPE_CHECKING:
     from tuyere.case import Case
 
 
+def fill_case(case: Case) -> Case | None:
+    """The case the charge first settles in: ``settle.fill_friction`` (sliding,
+    particle and wall) and ``settle.fill_rolling_friction`` in place of the
+    contact section's; None when neither is set."""
+    s = case.settle
+    update = {}
+    if s.fill_friction is not None:
+        update.update(friction_particle=s.fill_friction, friction_wall=s.fill_friction)
+    if s.fill_rolling_friction is not None:
+        update.update(rolling_friction=s.fill_rolling_friction, rolling_friction_wall=s.fill_rolling_friction)
+    if not update:
+        return None
+    return case.model_copy(update={"contact": case.contact.model_copy(update=update)})
+
+
 def settle(case: Case, state: ParticleState | None = None, *, progress=None, callback=None, dt: float | None = None):
     """Settle a charge under gravity until it comes to rest.
 
@@ -26,6 +41,13 @@ def settle(case: Case, state: ParticleState | None = None, *, progress=None, cal
     kinetic energy per particle, (sum 1/2 m v^2 + 1/2 I w^2)/N, is compared
     with ``settle.kinetic_energy_threshold``. Gives up when ``state.time``
     reaches ``settle.max_time``.
+
+    When `fill_case` gives a fill case, the charge settles in it first and
+    then, with the case's own friction, again until at rest. Frictions lower
+    than the material's while the charge falls give a denser bed; the
+    material's friction then holds it. A state given with time > 0 and a
+    kinetic energy below the threshold (a checkpoint after the first stage)
+    goes straight to the second.
 
     Parameters
     ----------
@@ -49,14 +71,33 @@ def settle(case: Case, state: ParticleState | None = None, *, progress=None, cal
         ([t, KE per particle] after each chunk of this call).
     """
     dt = case.dem.settle_step if dt is None else dt
-    system = DEMSystem.from_case(case, dt)
     state = pack(case) if state is None else state
+    wall0 = time.perf_counter()
+    history = []
+    fill = fill_case(case)
+    first_done = state.time > 0 and kinetic_energy(state) / state.count < case.settle.kinetic_energy_threshold
+    settled = True
+    if fill is not None and not first_done:
+        settled = _settle_stage(fill, state, dt, history, progress, callback)
+    if settled:
+        settled = _settle_stage(case, state, dt, history, progress, callback)
+    return state, {
+        "settled": settled,
+        "settle_sim_time_s": state.time,
+        "steps": state.step,
+        "final_kinetic_energy_per_particle_J": kinetic_energy(state) / state.count,
+        "wall_time_s": time.perf_counter() - wall0,
+        "dt_s": dt,
+        "kinetic_energy_history": history,
+    }
+
+
+def _settle_stage(case: Case, state: ParticleState, dt: float, history: list, progress, callback) -> bool:
+    """Step ``state`` with the contact law of ``case`` until its KE per particle
+    is below the threshold (True) or ``settle.max_time`` is reached (False)."""
+    system = DEMSystem.from_case(case, dt)
     s = case.settle
     chunk = max(1, round(s.check_interval / dt))
-    history = []
-    wall0 = time.perf_counter()
-    settled = False
-    ke = kinetic_energy(state) / state.count
     while state.time < s.max_time - 0.5 * dt:
         n = min(chunk, max(1, round((s.max_time - state.time) / dt)))
         system.step(state, n)
@@ -67,17 +108,8 @@ def settle(case: Case, state: ParticleState | None = None, *, progress=None, cal
         if callback is not None:
             callback(state)
         if ke < s.kinetic_energy_threshold:
-            settled = True
-            break
-    return state, {
-        "settled": settled,
-        "settle_sim_time_s": state.time,
-        "steps": state.step,
-        "final_kinetic_energy_per_particle_J": ke,
-        "wall_time_s": time.perf_counter() - wall0,
-        "dt_s": dt,
-        "kinetic_energy_history": history,
-    }
+            return True
+    return False
 
 
 # ----------------------------------------------------------------- bed figures
