@@ -20,3 +20,34 @@ def test_similar_velocity_reproduces_froude_number():
     assert froude_numbers(b2)["Fr_s"] == pytest.approx(froude_numbers(a)["Fr_s"], rel=1e-12)
     rep = similarity_report(a, b)
     assert rep["b_similar_flow_rate_m3_h"] == pytest.approx(u * 0.00886**2 * 3600)
+
+
+def test_minimum_fluidisation_balances_ergun_and_has_both_limits():
+    from tuyere.similarity import G, minimum_fluidisation_velocity
+
+    def ergun(u, d, rho_g, mu, e):
+        return 150 * (1 - e) ** 2 * mu * u / (e**3 * d**2) + 1.75 * (1 - e) * rho_g * u**2 / (e**3 * d)
+
+    d, rho_p, rho_g, mu, e = 0.04, 1000.0, 0.716, 1.88e-5, 0.4
+    u = minimum_fluidisation_velocity(d, rho_p, rho_g, mu, e)
+    assert ergun(u, d, rho_g, mu, e) == pytest.approx((1 - e) * (rho_p - rho_g) * G, rel=1e-12)
+    # viscous limit (Re_mf << 1): U_mf = d^2 (rho_p - rho_g) g e^3 / (150 mu (1 - e))
+    d = 5e-5
+    assert minimum_fluidisation_velocity(d, rho_p, rho_g, mu, e) == pytest.approx(
+        d**2 * (rho_p - rho_g) * G * e**3 / (150 * mu * (1 - e)), rel=2e-3)
+    # inertial limit (Re_mf >> 1000): U_mf = sqrt(d (rho_p - rho_g) g e^3 / (1.75 rho_g))
+    d = 2.0
+    assert minimum_fluidisation_velocity(d, rho_p, rho_g, mu, e) == pytest.approx(
+        (d * (rho_p - rho_g) * G * e**3 / (1.75 * rho_g)) ** 0.5, rel=2e-3)
+
+
+def test_paper_slot_blast_over_the_slot_by_hand():
+    from tuyere.similarity import fluidisation
+
+    f = fluidisation(load_case("paper-slot"), solid_fraction=0.6)
+    assert f["superficial_velocity_m_s"] == pytest.approx(232 * 0.0886**2 / (2.6 * 0.1772), rel=1e-12)
+    assert f["U_over_U_mf"] == pytest.approx(f["superficial_velocity_m_s"] / f["minimum_fluidisation_velocity_m_s"])
+    # the looser bed is further from fluidising: U/U_mf ~ e^-3/2 at fixed flow (inertial regime)
+    loose = fluidisation(load_case("paper-slot"), solid_fraction=0.54)
+    assert loose["U_over_U_mf"] < f["U_over_U_mf"]
+    assert f["U_over_U_mf"] / loose["U_over_U_mf"] == pytest.approx((0.46 / 0.40) ** 1.5, rel=0.03)

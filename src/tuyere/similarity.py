@@ -7,6 +7,16 @@ with u the blast velocity at the tuyere tip and phi the bed's solid fraction.
 Two beds are similar when their Froude numbers agree; the velocity that makes
 case B similar to case A is u_B = sqrt(Fr_s,A g d_B (rho_p,B - rho_g,B) / rho_g,B),
 and its flow rate Q_B = u_B * side_B^2 through the square tip.
+
+How close the bed is to fluidising (`fluidisation`): the blast spread over
+the slot's cross-section, U = Q / (length * thickness), against Ergun's
+minimum fluidisation velocity U_mf, the root of
+
+    150 (1-e)^2 mu U / (e^3 d^2) + 1.75 (1-e) rho_g U^2 / (e^3 d) = (1-e)(rho_p - rho_g) g
+
+with e = 1 - phi the bed's void fraction. Near U/U_mf = 1 the gas alone
+carries the bed above the tuyere; the ratio goes as about e^-3/2 at fixed
+flow, so the packing matters as much as the blast.
 """
 
 from __future__ import annotations
@@ -32,6 +42,26 @@ def froude_numbers(case, *, solid_fraction: float = 0.6) -> dict:
     }
 
 
+def minimum_fluidisation_velocity(d, rho_p, rho_g, mu, void_fraction) -> float:
+    """U_mf (m/s): the superficial velocity at which Ergun's pressure gradient
+    equals the bed's buoyant weight per volume, (1-e)(rho_p - rho_g) g."""
+    e = void_fraction
+    a = 150 * (1 - e) ** 2 * mu / (e**3 * d**2)
+    b = 1.75 * (1 - e) * rho_g / (e**3 * d)
+    w = (1 - e) * (rho_p - rho_g) * G
+    return 2 * w / (a + math.sqrt(a * a + 4 * b * w))  # the positive root of b U^2 + a U - w, without cancellation
+
+
+def fluidisation(case, *, solid_fraction: float = 0.6) -> dict:
+    """Superficial blast velocity over the slot's cross-section, U_mf and their ratio (SI)."""
+    q = case.blast.velocity * case.tuyere.side**2
+    u = q / (case.domain.length * case.domain.thickness)
+    u_mf = minimum_fluidisation_velocity(case.particles.diameter, case.particles.density, case.gas.density,
+                                         case.gas.viscosity, 1 - solid_fraction)
+    return {"solid_fraction": solid_fraction, "superficial_velocity_m_s": u,
+            "minimum_fluidisation_velocity_m_s": u_mf, "U_over_U_mf": u / u_mf}
+
+
 def similar_velocity(reference, target) -> float:
     """Blast velocity (m/s) that gives ``target`` the Fr_s of ``reference``."""
     fr = froude_numbers(reference)["Fr_s"]
@@ -39,11 +69,11 @@ def similar_velocity(reference, target) -> float:
     return math.sqrt(fr * G * d * (rho_p - rho_g) / rho_g)
 
 
-def similarity_report(case_a, case_b) -> dict:
+def similarity_report(case_a, case_b, *, solid_fraction: float = 0.6) -> dict:
     u_b = similar_velocity(case_a, case_b)
     return {
-        "a": froude_numbers(case_a),
-        "b": froude_numbers(case_b),
+        "a": froude_numbers(case_a, solid_fraction=solid_fraction) | fluidisation(case_a, solid_fraction=solid_fraction),
+        "b": froude_numbers(case_b, solid_fraction=solid_fraction) | fluidisation(case_b, solid_fraction=solid_fraction),
         "b_similar_velocity_m_s": u_b,
         "b_similar_flow_rate_m3_h": u_b * case_b.tuyere.side**2 * 3600,
     }

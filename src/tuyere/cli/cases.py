@@ -59,10 +59,14 @@ def check(case, overrides, force, as_json):
 @click.command()
 @click.argument("case_a")
 @click.argument("case_b")
+@click.option("--solid-fraction", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.6,
+              show_default=True, help="The beds' solid fraction phi (Fr_g and U_mf).")
 @json_option
-def similarity(case_a, case_b, as_json):
-    """Froude numbers Fr_s, Fr_g of CASE_A and CASE_B, and the blast that makes B similar to A."""
-    rep = similarity_report(load_case(case_a, force=True), load_case(case_b, force=True))
+def similarity(case_a, case_b, solid_fraction, as_json):
+    """Froude numbers Fr_s, Fr_g of CASE_A and CASE_B, the blast that makes B similar
+    to A, and how near each bed is to fluidising (U/U_mf)."""
+    rep = similarity_report(load_case(case_a, force=True), load_case(case_b, force=True),
+                            solid_fraction=solid_fraction)
     if as_json:
         click.echo(json.dumps(rep))
         return
@@ -70,5 +74,8 @@ def similarity(case_a, case_b, as_json):
         f = rep[key]
         click.echo(f"{f['case']:12s} u = {f['blast_velocity_m_s']:.4g} m/s  Q = {f['flow_rate_m3_h']:.4g} m3/h  "
                    f"d = {f['particle_diameter_m']:.4g} m  Fr_s = {f['Fr_s']:.4g}  Fr_g = {f['Fr_g']:.4g}")
+        click.echo(f"{'':12s} over the slot U = {f['superficial_velocity_m_s']:.3g} m/s, "
+                   f"U_mf (Ergun, phi = {f['solid_fraction']:g}) = {f['minimum_fluidisation_velocity_m_s']:.3g} m/s, "
+                   f"U/U_mf = {f['U_over_U_mf']:.3g}")
     click.echo(f"{rep['b']['case']} is similar to {rep['a']['case']} at u = {rep['b_similar_velocity_m_s']:.4g} m/s "
                f"(Q = {rep['b_similar_flow_rate_m3_h']:.4g} m3/h)")
