@@ -54,6 +54,10 @@ def sweep_dir(tmp_path) -> Path:
     rundir.write_json_atomic(out / "sweep.json", {"case": "paper-slot", "cases": cases, "wall_time_s": 4000.0,
                                                   "settle": {"done": True, "wall_time_s": 321.0},
                                                   "scheduler": "LocalCluster (2 processes)"})
+    (out / "settled").mkdir()
+    rundir.write_json_atomic(out / "settled" / "summary.json", {
+        "particles": 29000, "bed_height_m": 3.538, "solid_fraction_bulk": 0.602, "mean_coordination": 4.7,
+        "settle_sim_time_s": 1.15})
     return out
 
 
@@ -115,6 +119,7 @@ def test_report_is_self_contained_and_holds_the_values(sweep_dir):
     assert "Cases done: <b>3 of 4</b>" in html and "partial sweep" in html
     # correlations, similarity, case file, versions, machine, wall times
     assert "D_R / D_T = 0.315 * RF**0.587" in html and "not evaluated" in html
+    assert "U/U_mf" in html and "height 3.538 m" in html and "solid fraction 0.602" in html
     assert "Fr_s" in html and "20 m3/h" in html and "16 m3/h" in html and "56.6 m/s" in html
     assert "[blast]" in html and "velocity = 232.0" in html
     for dist in ("tuyere", "numpy", "dask", "distributed", "pyarrow", "matplotlib"):

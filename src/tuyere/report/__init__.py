@@ -148,7 +148,7 @@ def _section_correlations(case, rows) -> tuple[str, list]:
 
 def _section_similarity() -> str:
     from tuyere.case import load_case
-    from tuyere.similarity import froude_numbers, similarity_report
+    from tuyere.similarity import fluidisation, froude_numbers, similarity_report
 
     try:
         a, b = load_case("paper-slot", force=True), load_case("cold-model", force=True)
@@ -159,15 +159,18 @@ def _section_similarity() -> str:
     for key in ("a", "b"):
         f = rep[key]
         rows.append([H.esc(f["case"]), H.fmt(f["blast_velocity_m_s"]), H.fmt(f["flow_rate_m3_h"]),
-                     H.fmt(1000 * f["particle_diameter_m"]), H.fmt(f["Fr_s"]), H.fmt(f["Fr_g"])])
+                     H.fmt(1000 * f["particle_diameter_m"]), H.fmt(f["Fr_s"]), H.fmt(f["Fr_g"]), H.fmt(f["U_over_U_mf"])])
     side = b.tuyere.side
     for q in (16.0, 20.0):
         u = q / 3600.0 / side ** 2
-        f = froude_numbers(_with_velocity(b, u))
+        bq = _with_velocity(b, u)
+        f = froude_numbers(bq)
         rows.append([f"cold-model at {q:g} m3/h", H.fmt(u), H.fmt(q), H.fmt(1000 * f["particle_diameter_m"]),
-                     H.fmt(f["Fr_s"]), H.fmt(f["Fr_g"])])
+                     H.fmt(f["Fr_s"]), H.fmt(f["Fr_g"]), H.fmt(fluidisation(bq)["U_over_U_mf"])])
     return ("<h2>Froude similarity (paper Section 2.2)</h2>"
-            + H.table(["case", "u (m/s)", "Q (m3/h)", "d_p (mm)", "Fr_s", "Fr_g"], rows)
+            + H.table(["case", "u (m/s)", "Q (m3/h)", "d_p (mm)", "Fr_s", "Fr_g", "U/U_mf"], rows)
+            + "<p>U/U_mf: the blast spread over the slot's cross-section against Ergun's minimum fluidisation "
+              "velocity of a bed at solid fraction 0.6 (<code>tuyere similarity</code>).</p>"
             + f"<p>cold-model is similar (equal Fr_s) to paper-slot at u = {rep['b_similar_velocity_m_s']:.4g} m/s, "
               f"Q = {rep['b_similar_flow_rate_m3_h']:.4g} m3/h through the {1000 * side:.3g} mm square tip.</p>"
             + '<p class="note">The paper is not consistent about the cold flow rate: its text (Section 2.2) says '
@@ -181,7 +184,17 @@ def _with_velocity(case, u):
     return case_for_velocity(case, u)
 
 
-def _section_runs(rows, manifest) -> str:
+def _settled_bed_line(sweep_dir: Path) -> str:
+    """The settled bed's figures from ``settled/summary.json`` (empty when absent)."""
+    bed = rundir.read_json(sweep_dir / "settled" / "summary.json")
+    if "bed_height_m" not in bed:
+        return ""
+    return (f"<p>Settled bed: {H.fmt(bed.get('particles'))} particles, height {H.fmt(bed.get('bed_height_m'))} m, "
+            f"bulk solid fraction {H.fmt(bed.get('solid_fraction_bulk'))}, mean coordination "
+            f"{H.fmt(bed.get('mean_coordination'))}, {H.fmt(bed.get('settle_sim_time_s'))} s simulated.</p>")
+
+
+def _section_runs(rows, manifest, sweep_dir: Path) -> str:
     body = []
     for r in rows:
         entry = manifest.get("cases", {}).get(r["run_dir"], {})
@@ -192,7 +205,8 @@ def _section_runs(rows, manifest) -> str:
     return ("<h2>Runs and wall times</h2>"
             + H.table(["run", "u (m/s)", "status", "run wall (s)", "task wall (s)", "host", "error"], body, left=1)
             + f"<p>Settling: {H.fmt(settle.get('wall_time_s'))} s wall; sweep: {H.fmt(manifest.get('wall_time_s'))} s "
-              f"wall in total (all invocations); scheduler: {H.esc(manifest.get('scheduler', 'n/a'))}.</p>")
+              f"wall in total (all invocations); scheduler: {H.esc(manifest.get('scheduler', 'n/a'))}.</p>"
+            + _settled_bed_line(sweep_dir))
 
 
 def _kv(d: dict) -> str:
@@ -232,7 +246,7 @@ def build_report(sweep_dir) -> list[Path]:
         H.image(figs["probability_maps"], "probability maps", "P_pix,w maps on one colour scale"),
         corr_html,
         _section_similarity(),
-        _section_runs(rows, manifest),
+        _section_runs(rows, manifest, sweep_dir),
         "<h2>Case file</h2>" + (f"<pre>{H.esc(case_text)}</pre>" if case_text else '<p class="na">no case.toml</p>')
         + "<p>Each run sets <code>blast.velocity</code> to its velocity; every other key is as above.</p>",
         "<h2>Versions</h2>" + _kv(versions()),
