@@ -78,6 +78,22 @@ def test_connected_to_keeps_only_the_component_at_the_tip():
     assert not connected_to(m, (15.0, 15.0), seed_radius=1.5).any()
 
 
+def test_run_seed_reaches_past_the_rim_beside_a_narrow_tuyere():
+    from tuyere.case import load_case
+    from tuyere.morphology.analysis import run_seed_radius
+
+    tiny, slot = load_case("tiny"), load_case("paper-slot")
+    assert run_seed_radius(tiny) == pytest.approx(tiny.tuyere.side / 2)  # the tuyere spans the thickness
+    assert run_seed_radius(slot) == pytest.approx(0.0886 / 2 + 0.04)     # half side + one sphere
+    # a void whose edge is 80 mm from the tip (a 0.9 d rim beyond the mouth's half side), at 2 mm/px
+    mm = 2.0
+    yy, xx = np.mgrid[0:200, 0:300]
+    tip = (50.0, 100.0)
+    void = (xx - (tip[0] + 80 / mm + 30)) ** 2 + (yy - tip[1]) ** 2 <= 30**2
+    assert not connected_to(void, tip, seed_radius=1000 * 0.0886 / 2 / mm).any()
+    assert connected_to(void, tip, seed_radius=1000 * run_seed_radius(slot) / mm).sum() == void.sum()
+
+
 def test_void_region_excludes_a_pore_channel():
     # a 30x30 void at the tip with a 2-px-wide channel leading to a far pore
     m = np.zeros((60, 100), bool)

@@ -367,8 +367,9 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         (`estimate_pore_radius`).
     seed_radius_px : float, optional
         A void is the opened white region that comes within this distance of
-        the tip (default: the opening radius + 1.5 px). Runs use the tuyere's
-        half side, so that the void is what the blast opens at the tuyere mouth.
+        the tip (default: the opening radius + 1.5 px). Runs use
+        `run_seed_radius`, so that the void is what the blast opens at the
+        tuyere mouth.
     angles_deg : sequence of float
         Directions of the boundary fluctuation.
     names, times : list, optional
@@ -587,13 +588,27 @@ def analyse_run(run_dir, *, window=None, levels=None, pore_radius_px: float | No
     if pore_radius_px is None:
         pore_radius_px = 1000.0 * case.particles.radius_min / mm
     loaders = [(lambda p=p: render_snapshot(read_particle_snapshot(p), case, view=view)) for _, p in chosen]
-    kwargs.setdefault("seed_radius_px", max(default_seed_radius(pore_radius_px), 500.0 * case.tuyere.side / mm))
+    kwargs.setdefault("seed_radius_px", max(default_seed_radius(pore_radius_px), 1000.0 * run_seed_radius(case) / mm))
     res = analyse(loaders, mm_per_px=mm, tip=tip,
                   levels=case.morphology.levels if levels is None else levels,
                   pore_radius_px=pore_radius_px, workers=workers,
                   names=[f"t={t:.4g}s" for t, _ in chosen], times=[t for t, _ in chosen], **kwargs)
     res.source = str(run_dir)
     return res
+
+
+def run_seed_radius(case) -> float:
+    """How near the tip (m) a run's void must come: half the tuyere side, plus
+    one sphere diameter when the tuyere covers only part of the slot thickness.
+
+    Beside a tuyere narrower than the slot, the front and back layers of
+    spheres, about one diameter thick and out of the jet, stay in front of
+    the mouth and in the orthographic projection draw a rim about one
+    diameter deep between the tip and the void the jet opens in the middle
+    layers.
+    """
+    rim = 2 * case.particles.radius_max if case.tuyere.side < case.domain.thickness else 0.0
+    return case.tuyere.side / 2 + rim
 
 
 def summary_fields(res: MorphologyResult, written=()) -> dict:
