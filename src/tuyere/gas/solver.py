@@ -171,7 +171,7 @@ class GasSolver:
         fluid = np.flatnonzero(~grid.blocked.ravel())
         self._pin = -1 if self._has_outlet else int(fluid[0])
         self._amg = None
-        self._amg_iters = None
+        self._amg_iters = {}
         self._last_scalar_iters = {}
         self._check(case)
 
@@ -502,11 +502,12 @@ class GasSolver:
     def _solve_pressure(self, b, x0, state, rtol):
         """CG (SciPy) preconditioned by a Ruge–Stüben AMG hierarchy (PyAMG) of an earlier matrix.
 
-        The hierarchy is rebuilt when the iterations double over those right after its build.
+        The hierarchy is rebuilt when the iterations double over those of the first solve
+        to the same ``rtol`` after its build (the PISO correctors solve to two tolerances).
         """
         if self._amg is None:
             self._amg = self._hierarchy()
-            self._amg_iters = None
+            self._amg_iters = {}
         count = [0]
 
         def cb(_):
@@ -516,12 +517,10 @@ class GasSolver:
                      M=self._amg.aspreconditioner(), callback=cb)
         if info != 0:  # the old hierarchy no longer fits the matrix: rebuild and retry once
             self._amg = self._hierarchy()
-            self._amg_iters = None
+            self._amg_iters = {}
             x, info = cg(self._P, b, x0=x0, rtol=rtol, atol=0.0, maxiter=300,
                          M=self._amg.aspreconditioner(), callback=cb)
-        if self._amg_iters is None:
-            self._amg_iters = max(count[0], 4)
-        elif count[0] > 2 * self._amg_iters:
+        if count[0] > 2 * self._amg_iters.setdefault(rtol, max(count[0], 4)):
             self._amg = None
         self._check_solution(x, info, self.grid.cells, "pressure", state, b)
         return x, count[0]
