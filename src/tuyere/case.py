@@ -80,9 +80,17 @@ class Walls(_Section):
 
     shear_modulus: float = Field(1.0e8, gt=0, description="G of the walls, Pa")
     poisson_ratio: float = Field(0.21, ge=0, lt=0.5, description="nu of the walls")
-    stress_free: list[Literal["left", "right", "floor", "tuyere"]] = Field(
+    stress_free: list[Literal["left", "right", "floor", "tuyere", "front", "back"]] = Field(
         default_factory=list, description="walls with zero friction (the paper's stress-free wall)"
     )
+    front_back: bool = Field(False, description="walls at z = 0 (front) and z = thickness (back) instead of periodic z")
+
+    @model_validator(mode="after")
+    def _front_back_named(self):
+        named = {"front", "back"} & set(self.stress_free)
+        if named and not self.front_back:
+            raise ValueError(f"stress_free: {sorted(named)} name walls that exist only with walls.front_back = true")
+        return self
 
 
 class Contact(_Section):

@@ -85,7 +85,8 @@ class GasGrid:
 
     @classmethod
     def from_case(cls, case) -> GasGrid:
-        """The grid of ``case.gas.cells`` over the slot, tuyere blocked.
+        """The grid of ``case.gas.cells`` over the slot, tuyere blocked; z periodic,
+        or walls with ``walls.front_back``.
 
         A cell is blocked when its centre lies inside the tuyere box
         (x < protrusion, |y - axis| < side/2, |z - thickness/2| < side/2; in
@@ -96,7 +97,8 @@ class GasGrid:
         else `CaseError` naming ``gas.cells``.
         """
         d, t = case.domain, case.tuyere
-        grid = cls.box((d.length, d.height, d.thickness), case.gas.cells)
+        bc_z = "wall" if case.walls.front_back else "periodic"
+        grid = cls.box((d.length, d.height, d.thickness), case.gas.cells, bc=("wall", ("wall", "outlet"), bc_z))
         xc, yc, zc = grid.centres()
         in_y = np.abs(yc - t.axis_height) < 0.5 * t.side
         in_z = np.abs(zc - 0.5 * d.thickness) < 0.5 * t.side if grid.shape[2] > 1 else np.ones(1, bool)

@@ -33,7 +33,8 @@ def _lattice(lz: float, spacing: float):
 
 def _sites(case: Case, gap: float):
     """Body-centred lattice sites in the charge region, and the jitter
-    half-width that keeps spheres at the sites apart and off the walls."""
+    half-width that keeps spheres at the sites apart and off the walls
+    (and off the front and back walls with ``walls.front_back``)."""
     d, p, t = case.domain, case.particles, case.tuyere
     rmax = p.radius_max
     ax, ay, az = _lattice(d.thickness, 2 * rmax * (1 + gap))
@@ -45,7 +46,10 @@ def _sites(case: Case, gap: float):
     for off in (0.0, 0.5):
         xs = np.arange(clear + off * ax, d.length - clear + 1e-12, ax)
         ys = np.arange(clear + off * ay, top - clear + 1e-12, ay)
-        zs = (np.arange(int(round(d.thickness / az))) + off) * az
+        if case.walls.front_back:  # clear of the front and back walls too
+            zs = np.arange(clear + off * az, d.thickness - clear + 1e-12, az)
+        else:
+            zs = (np.arange(int(round(d.thickness / az))) + off) * az
         g = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), -1).reshape(-1, 3)
         out.append(g)
     sites = np.concatenate(out)
@@ -95,5 +99,5 @@ def pack(case: Case) -> ParticleState:
         radius = rng.uniform(p.radius_min, p.radius_max, p.count)
     else:
         radius = np.full(p.count, p.radius_max)
-    n_walls = 3 + (case.tuyere.protrusion > 0)
+    n_walls = 3 + (case.tuyere.protrusion > 0) + 2 * case.walls.front_back
     return ParticleState.create(pos, radius, p.density, n_walls=n_walls)

@@ -134,7 +134,10 @@ class DEMSystem:
     def from_case(cls, case, dt: float) -> DEMSystem:
         """The slot of a case: walls left (x = 0), right (x = length) and floor
         (y = 0), top open; the tuyere box x 0..protrusion, y axis +- side/2,
-        z centre +- side/2; periodic z; gravity -9.81 m/s^2 in y.
+        z centre +- side/2; periodic z, or with ``walls.front_back`` walls
+        front (z = 0) and back (z = thickness), the cell grid then reaching
+        two cells past the back so that the z minimum image pairs nothing
+        across the walls; gravity -9.81 m/s^2 in y.
 
         Walls listed in ``walls.stress_free`` get zero sliding and rolling
         friction; the others ``contact.friction_wall`` and
@@ -149,13 +152,19 @@ class DEMSystem:
             Wall.plane("right", (d.length, 0, 0), (-1, 0, 0), friction=mu("right"), rolling_friction=mur("right")),
             Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=mu("floor"), rolling_friction=mur("floor")),
         ]
+        lz = d.thickness
+        if case.walls.front_back:
+            walls += [Wall.plane("front", (0, 0, 0), (0, 0, 1), friction=mu("front"), rolling_friction=mur("front")),
+                      Wall.plane("back", (0, 0, d.thickness), (0, 0, -1), friction=mu("back"),
+                                 rolling_friction=mur("back"))]
+            lz += 2 * (2 * p.radius_max + case.dem.skin)
         if t.protrusion > 0:
             zc = 0.5 * d.thickness
             walls.append(Wall.box("tuyere", (-d.length, t.axis_height - t.side / 2, zc - t.side / 2),
                                   (t.protrusion, t.axis_height + t.side / 2, zc + t.side / 2),
                                   friction=mu("tuyere"), rolling_friction=mur("tuyere")))
         return cls.create(
-            dt, lo=(0.0, 0.0, 0.0), hi=(d.length, d.height, d.thickness), radius_max=p.radius_max,
+            dt, lo=(0.0, 0.0, 0.0), hi=(d.length, d.height, lz), radius_max=p.radius_max,
             shear_modulus=p.shear_modulus, poisson_ratio=p.poisson_ratio, restitution=c.restitution,
             friction=c.friction_particle, rolling_friction=c.rolling_friction, walls=walls,
             wall_shear_modulus=case.walls.shear_modulus, wall_poisson_ratio=case.walls.poisson_ratio,
