@@ -10,6 +10,7 @@ import numpy as np
 
 from tuyere.errors import CaseError
 from tuyere.particles.state import ParticleState
+from tuyere.particles.system import slot_walls
 
 if TYPE_CHECKING:
     from tuyere.case import Case
@@ -99,5 +100,4 @@ def pack(case: Case) -> ParticleState:
         radius = rng.uniform(p.radius_min, p.radius_max, p.count)
     else:
         radius = np.full(p.count, p.radius_max)
-    n_walls = 3 + (case.tuyere.protrusion > 0) + 2 * case.walls.front_back
-    return ParticleState.create(pos, radius, p.density, n_walls=n_walls)
+    return ParticleState.create(pos, radius, p.density, n_walls=len(slot_walls(case)))

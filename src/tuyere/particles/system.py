@@ -60,6 +60,31 @@ class Wall:
         return cls(name, "box", tuple(map(float, lo)), tuple(map(float, hi)), friction, rolling_friction)
 
 
+def slot_walls(case) -> list[Wall]:
+    """The walls of a case's slot (`DEMSystem.from_case`): left, right, floor,
+    front and back with ``walls.front_back``, and the tuyere box when it protrudes.
+    Walls in ``walls.stress_free`` get zero sliding and rolling friction."""
+    d, t, c = case.domain, case.tuyere, case.contact
+    free = set(case.walls.stress_free)
+    mu = lambda name: 0.0 if name in free else c.friction_wall
+    mur = lambda name: 0.0 if name in free else case.rolling_friction_wall
+    walls = [
+        Wall.plane("left", (0, 0, 0), (1, 0, 0), friction=mu("left"), rolling_friction=mur("left")),
+        Wall.plane("right", (d.length, 0, 0), (-1, 0, 0), friction=mu("right"), rolling_friction=mur("right")),
+        Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=mu("floor"), rolling_friction=mur("floor")),
+    ]
+    if case.walls.front_back:
+        walls += [Wall.plane("front", (0, 0, 0), (0, 0, 1), friction=mu("front"), rolling_friction=mur("front")),
+                  Wall.plane("back", (0, 0, d.thickness), (0, 0, -1), friction=mu("back"),
+                             rolling_friction=mur("back"))]
+    if t.protrusion > 0:
+        zc = 0.5 * d.thickness
+        walls.append(Wall.box("tuyere", (-d.length, t.axis_height - t.side / 2, zc - t.side / 2),
+                              (t.protrusion, t.axis_height + t.side / 2, zc + t.side / 2),
+                              friction=mu("tuyere"), rolling_friction=mur("tuyere")))
+    return walls
+
+
 @dataclass(eq=False)
 class DEMSystem:
     """What stays fixed while a `ParticleState` evolves: step, materials,
@@ -143,30 +168,12 @@ class DEMSystem:
         friction; the others ``contact.friction_wall`` and
         ``case.rolling_friction_wall``.
         """
-        d, t, p, c = case.domain, case.tuyere, case.particles, case.contact
-        free = set(case.walls.stress_free)
-        mu = lambda name: 0.0 if name in free else c.friction_wall
-        mur = lambda name: 0.0 if name in free else case.rolling_friction_wall
-        walls = [
-            Wall.plane("left", (0, 0, 0), (1, 0, 0), friction=mu("left"), rolling_friction=mur("left")),
-            Wall.plane("right", (d.length, 0, 0), (-1, 0, 0), friction=mu("right"), rolling_friction=mur("right")),
-            Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=mu("floor"), rolling_friction=mur("floor")),
-        ]
-        lz = d.thickness
-        if case.walls.front_back:
-            walls += [Wall.plane("front", (0, 0, 0), (0, 0, 1), friction=mu("front"), rolling_friction=mur("front")),
-                      Wall.plane("back", (0, 0, d.thickness), (0, 0, -1), friction=mu("back"),
-                                 rolling_friction=mur("back"))]
-            lz += 2 * (2 * p.radius_max + case.dem.skin)
-        if t.protrusion > 0:
-            zc = 0.5 * d.thickness
-            walls.append(Wall.box("tuyere", (-d.length, t.axis_height - t.side / 2, zc - t.side / 2),
-                                  (t.protrusion, t.axis_height + t.side / 2, zc + t.side / 2),
-                                  friction=mu("tuyere"), rolling_friction=mur("tuyere")))
+        d, p, c = case.domain, case.particles, case.contact
+        lz = d.thickness + (2 * (2 * p.radius_max + case.dem.skin) if case.walls.front_back else 0.0)
         return cls.create(
             dt, lo=(0.0, 0.0, 0.0), hi=(d.length, d.height, lz), radius_max=p.radius_max,
             shear_modulus=p.shear_modulus, poisson_ratio=p.poisson_ratio, restitution=c.restitution,
-            friction=c.friction_particle, rolling_friction=c.rolling_friction, walls=walls,
+            friction=c.friction_particle, rolling_friction=c.rolling_friction, walls=slot_walls(case),
             wall_shear_modulus=case.walls.shear_modulus, wall_poisson_ratio=case.walls.poisson_ratio,
             skin=case.dem.skin,
         )
