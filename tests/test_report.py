@@ -140,6 +140,74 @@ def test_report_of_an_empty_sweep_without_morphology_figures(tmp_path):
     assert html.count("data:image/png;base64,") == 1
 
 
+def _cold_run(tmp_path, depth_mm: float, height_mm: float, name: str = "cold") -> Path:
+    """A finished cold-model run folder written by hand: summary.json and case.toml."""
+    run = tmp_path / name
+    run.mkdir()
+    rundir.write_text_atomic(run / "case.toml", load_case("cold-model").to_toml())
+    drops = [[0.5, 900.0], [0.7, 1800.0], [0.9, 1900.0], [1.1, 2000.0], [1.2, 1850.0]]  # window 0.7-1.2 s
+    rundir.write_json_atomic(run / "summary.json", {
+        "case": "cold-model", "stage": "done", "blast_velocity_m_s": 56.6, "particles": 43000,
+        "bed_height_m": 0.387, "solid_fraction_bulk": 0.56, "blast_wall_time_s": 2633.0, "void_frames": 50,
+        "bed_pressure_drop_pa": drops, "best_level": 50,
+        "void_depth_mm_p50": depth_mm, "void_height_mm_p50": height_mm,
+        "void_depth_mm": depth_mm, "void_height_mm": height_mm})
+    return run
+
+
+def test_cold_model_run_beside_the_experiment(sweep_dir, tmp_path):
+    rec_run = _cold_run(tmp_path, 100.0, 114.0)
+    files = build_report(sweep_dir, cold_run=rec_run)
+    rec = json.loads((sweep_dir / "cold-model.json").read_text())
+    assert sweep_dir / "cold-model.json" in files
+    assert rec["h_over_d_p50"] == pytest.approx(1.14)
+    assert (rec["paper_depth_mm"], rec["paper_height_mm"]) == (105.1, 120.0)
+    assert rec["bed_pressure_drop_median_pa"] == pytest.approx(1875.0)  # median of 1800, 1900, 2000, 1850
+    assert rec["bed_weight_per_area_pa"] == pytest.approx(1000.0 * 0.56 * 9.81 * 0.387)
+    html = (sweep_dir / "report.html").read_text()
+    section = html[html.index("Cold model (paper Appendix B)"):]
+    assert ">1.14<" in section and ">1.16<" in section and ">105.1<" in section and ">962.5<" in section
+    assert "paper-slot, ours (this sweep)" in section and ">1.25<" in section  # our 232 m/s: 1000 / 800
+    assert "no H/D" not in section
+    build_report(sweep_dir)  # a rebuild keeps the attached run
+    assert "cold-model, ours" in (sweep_dir / "report.html").read_text()
+
+
+def test_cold_model_without_a_void_says_so(sweep_dir, tmp_path):
+    build_report(sweep_dir, cold_run=_cold_run(tmp_path, 0.0, 0.0))
+    html = (sweep_dir / "report.html").read_text()
+    assert "Our cold model has no void at P &gt; 50 %, so no H/D" in html
+
+
+def test_report_without_a_cold_model_run_says_how_to_attach_one(sweep_dir):
+    build_report(sweep_dir)
+    assert "No cold-model run attached" in (sweep_dir / "report.html").read_text()
+
+
+@pytest.mark.parametrize("which", ["paper-slot run", "unfinished", "missing"])
+def test_cli_cold_model_bad_run(sweep_dir, tmp_path, capsys, which):
+    run = _cold_run(tmp_path, 10.0, 10.0)
+    if which == "paper-slot run":
+        s = json.loads((run / "summary.json").read_text())
+        rundir.write_json_atomic(run / "summary.json", {**s, "case": "paper-slot"})
+    elif which == "unfinished":
+        s = json.loads((run / "summary.json").read_text())
+        rundir.write_json_atomic(run / "summary.json", {**s, "stage": "blasting"})
+    else:
+        run = tmp_path / "nothing-here"
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--report", str(sweep_dir), "--cold-model", str(run)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1 and f"--cold-model {run}" in err
+    assert not (sweep_dir / "cold-model.json").exists()
+
+
+def test_cli_cold_model_needs_report(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "tiny", "--out", str(tmp_path / "s"), "--cold-model", str(tmp_path)])
+    assert exc.value.code == 2 and "--cold-model RUN_DIR goes with --report DIR" in capsys.readouterr().err
+
+
 def test_cli_report(sweep_dir, capsys):
     main(["sweep", "--report", str(sweep_dir), "--json"])
     res = json.loads(capsys.readouterr().out)

@@ -51,11 +51,14 @@ def _printer(quiet: bool):
               help="How long to wait for --scheduler to answer.")
 @click.option("--workers", type=int, help="Worker processes of the local cluster (default: one a core, at most one a case).")
 @click.option("--report", "report_dir", type=click.Path(file_okay=False), help="Only (re)build the table, figures and report.html of this sweep folder.")
+@click.option("--cold-model", "cold_run", type=click.Path(file_okay=False), metavar="RUN_DIR",
+              help="With --report: a finished cold-model run whose void the report sets beside the experiment's.")
 @set_option
 @force_option
 @quiet_option
 @json_option
-def sweep(case, velocities, out, scheduler, connect_timeout, workers, report_dir, overrides, force, quiet, as_json):
+def sweep(case, velocities, out, scheduler, connect_timeout, workers, report_dir, cold_run, overrides, force, quiet,
+          as_json):
     """Run CASE at several blast velocities from one settled bed, in parallel on Dask.
 
     Writes one run folder a velocity (v168/, v184/, ...), table.csv,
@@ -68,13 +71,15 @@ def sweep(case, velocities, out, scheduler, connect_timeout, workers, report_dir
     if report_dir:
         if case or out or velocities or scheduler:
             raise CaseError("--report DIR takes no CASE, --out, --velocities or --scheduler")
-        files = build_report(report_dir)
+        files = build_report(report_dir, cold_run=cold_run)
         if as_json:
             click.echo(json.dumps({"sweep_dir": str(report_dir), "files": [str(f) for f in files]}))
         else:
             for f in files:
                 click.echo(str(f))
         return
+    if cold_run:
+        raise CaseError("--cold-model RUN_DIR goes with --report DIR")
     if not case:
         raise CaseError("CASE missing: a preset name (tuyere cases) or a .toml file expected (or --report DIR)")
     if not out:

@@ -5,8 +5,10 @@
 ``figures/*.png`` and ``report.html`` into it. The HTML embeds the figures as
 base64 PNG and holds the table with the paper's values beside ours, the
 empirical correlations (`tuyere.correlations`), the Froude similarity of
-paper-slot and cold-model (`tuyere.similarity`), the case file, the versions
-of tuyere and its main dependencies, the machine and the wall times.
+paper-slot and cold-model (`tuyere.similarity`), a `cold-model` run's void
+beside the experiment's when one is attached (``cold_run``, kept in the
+sweep folder as ``cold-model.json``), the case file, the versions of tuyere
+and its main dependencies, the machine and the wall times.
 """
 
 from __future__ import annotations
@@ -16,21 +18,24 @@ import tomllib
 from datetime import datetime
 from importlib import metadata
 from pathlib import Path
+from statistics import median
 
 from tuyere import __version__
 from tuyere.io import rundir
 from tuyere.report import html as H
 from tuyere.report.figures import write_figures
 from tuyere.report.paper import PAPER_CITATION, PAPER_VALUES
-from tuyere.report.table import COLUMNS, collect_rows, write_table
+from tuyere.report.table import COLUMNS, collect_rows, row_for_run, write_table
 
-__all__ = ["build_report", "collect_rows", "write_table", "versions", "machine"]
+__all__ = ["build_report", "cold_model_record", "collect_rows", "write_table", "versions", "machine"]
 
 #: distributions whose versions the report lists
 MAIN_DEPENDENCIES = ("numpy", "numba", "scipy", "pyamg", "pydantic", "h5py", "scikit-image", "matplotlib",
                      "dask", "distributed", "pyarrow", "click")
 #: the paper's acceptance band for each velocity's void (issue 6)
 ACCEPT_PCT = 25.0
+#: the attached cold-model run's record, in the sweep folder
+COLD_FILE = "cold-model.json"
 
 
 def versions() -> dict:
@@ -178,6 +183,67 @@ def _section_similarity() -> str:
               "8.86 mm square tip (10:1 of the 88.6 mm paper-slot tip).</p>")
 
 
+def cold_model_record(run_dir) -> dict:
+    """The void of a finished ``cold-model`` run with its bed and blast figures, for the report.
+
+    The void is the run's table row (`row_for_run`: P > 50 % and best level,
+    H/D, the experiment's values beside); added are the analysis window (s),
+    the frames, the bed height (m) and solid fraction, the blast's wall time
+    (s), the median bed pressure drop over the window (Pa) and the bed's
+    weight per area ρ_p φ g H (Pa).
+    """
+    from tuyere.case import load_case
+    from tuyere.errors import CaseError
+
+    run_dir = Path(run_dir)
+    s = rundir.read_json(run_dir / "summary.json") if (run_dir / "summary.json").is_file() else {}
+    if s.get("case") != "cold-model" or s.get("stage") != "done" or not (run_dir / "case.toml").is_file():
+        raise CaseError(f"--cold-model {run_dir}: a finished run of the cold-model case expected "
+                        f"(case.toml, and summary.json with case 'cold-model' and stage 'done')")
+    case = load_case(run_dir / "case.toml", force=True)
+    t0, t1 = case.morphology.window
+    drops = [dp for t, dp in s.get("bed_pressure_drop_pa", []) if t0 <= t <= t1]
+    row = {k: v for k, v in row_for_run(run_dir, s["blast_velocity_m_s"], case_name="cold-model").items()
+           if not k.startswith("_")}
+    phi, height = s.get("solid_fraction_bulk"), s.get("bed_height_m")
+    return {**row, "source": str(run_dir.resolve()), "window_s": [t0, t1], "frames": s.get("void_frames"),
+            "bed_height_m": height, "solid_fraction_bulk": phi, "blast_wall_time_s": s.get("blast_wall_time_s"),
+            "bed_pressure_drop_median_pa": float(median(drops)) if drops else None,
+            "bed_weight_per_area_pa": (case.particles.density * phi * 9.81 * height) if phi and height else None}
+
+
+def _section_cold_model(sweep_dir: Path, rows: list[dict]) -> str:
+    head = "<h2>Cold model (paper Appendix B)</h2>"
+    rec = rundir.read_json(sweep_dir / COLD_FILE) if (sweep_dir / COLD_FILE).is_file() else {}
+    if not rec:
+        return head + ('<p class="na">No cold-model run attached: <code>tuyere run cold-model --out RUN</code>, '
+                       "then <code>tuyere sweep --report DIR --cold-model RUN</code>.</p>")
+    exp = PAPER_VALUES["cold-model"][56.6]
+    sim = PAPER_VALUES["paper-slot"][232.0]
+    table = [["cold-model, ours", H.fmt(rec["velocity_m_s"]), H.fmt(rec["void_depth_mm_p50"]),
+              H.fmt(rec["void_height_mm_p50"]), H.fmt(rec["h_over_d_p50"])],
+             ["cold-model, the experiment", "56.6", H.fmt(exp["depth_mm"]), H.fmt(exp["height_mm"]),
+              H.fmt(exp["height_mm"] / exp["depth_mm"], ".3g")],
+             ["paper-slot, the paper's simulation", "232", H.fmt(sim["depth_mm"]), H.fmt(sim["height_mm"]),
+              H.fmt(sim["height_mm"] / sim["depth_mm"], ".3g")]]
+    ours232 = [r for r in rows if abs(r["velocity_m_s"] - 232.0) < 0.05 and r["status"] == "done"]
+    if ours232:
+        r = ours232[0]
+        table.append(["paper-slot, ours (this sweep)", "232", H.fmt(r["void_depth_mm_p50"]),
+                      H.fmt(r["void_height_mm_p50"]), H.fmt(r["h_over_d_p50"])])
+    no_void = not rec.get("void_depth_mm_p50")
+    drop, weight = rec.get("bed_pressure_drop_median_pa"), rec.get("bed_weight_per_area_pa")
+    return (head + H.table(["", "u (m/s)", "depth P>50 % (mm)", "height P>50 % (mm)", "H/D"], table)
+            + ("<p><b>Our cold model has no void at P &gt; 50 %, so no H/D</b> to set beside the experiment's.</p>"
+               if no_void else "")
+            + f"<p>The run: <code>{H.esc(rec.get('source'))}</code>, window {H.esc(rec.get('window_s'))} s, "
+              f"{H.fmt(rec.get('frames'))} frames; best level {H.fmt(rec.get('best_level'))} % "
+              f"({H.fmt(rec.get('void_depth_mm_best'))} &times; {H.fmt(rec.get('void_height_mm_best'))} mm); "
+              f"bed {H.fmt(rec.get('bed_height_m'))} m at solid fraction {H.fmt(rec.get('solid_fraction_bulk'))}; "
+              f"median bed pressure drop over the window {H.fmt(drop)} Pa against the bed's weight per area "
+              f"{H.fmt(weight)} Pa; blast wall time {H.fmt(rec.get('blast_wall_time_s'))} s.</p>")
+
+
 def _with_velocity(case, u):
     from tuyere.sweep import case_for_velocity
 
@@ -213,8 +279,13 @@ def _kv(d: dict) -> str:
     return H.table(["key", "value"], [[H.esc(k), H.esc("" if v is None else v)] for k, v in d.items()], left=2)
 
 
-def build_report(sweep_dir) -> list[Path]:
-    """Write table.csv, table.parquet, figures/*.png and report.html for ``sweep_dir``; returns the paths."""
+def build_report(sweep_dir, *, cold_run=None) -> list[Path]:
+    """Write table.csv, table.parquet, figures/*.png and report.html for ``sweep_dir``; returns the paths.
+
+    ``cold_run``: a finished ``cold-model`` run folder whose void the report
+    sets beside the experiment's; its record is kept in the sweep folder
+    (``cold-model.json``), so later rebuilds show it without the argument.
+    """
     from tuyere.errors import CaseError
 
     sweep_dir = Path(sweep_dir)
@@ -223,9 +294,13 @@ def build_report(sweep_dir) -> list[Path]:
     rows, manifest = collect_rows(sweep_dir)
     if not rows and not manifest:
         raise CaseError(f"--report {sweep_dir}: not a sweep folder (no sweep.json and no v*/ run folders)")
+    cold = []
+    if cold_run is not None:
+        rundir.write_json_atomic(sweep_dir / COLD_FILE, cold_model_record(cold_run))
+        cold = [sweep_dir / COLD_FILE]
     case, case_text = _load_case(sweep_dir)
     case_name = manifest.get("case") or (case.name if case else sweep_dir.name)
-    written = write_table(rows, sweep_dir)
+    written = cold + write_table(rows, sweep_dir)
     corr_html, evals = _section_correlations(case, rows)
     figs = write_figures(rows, sweep_dir, correlations=evals, title=f"{case_name}: void size against blast velocity",
                          case_name=case_name)
@@ -246,6 +321,7 @@ def build_report(sweep_dir) -> list[Path]:
         H.image(figs["probability_maps"], "probability maps", "P_pix,w maps on one colour scale"),
         corr_html,
         _section_similarity(),
+        _section_cold_model(sweep_dir, rows),
         _section_runs(rows, manifest, sweep_dir),
         "<h2>Case file</h2>" + (f"<pre>{H.esc(case_text)}</pre>" if case_text else '<p class="na">no case.toml</p>')
         + "<p>Each run sets <code>blast.velocity</code> to its velocity; every other key is as above.</p>",
