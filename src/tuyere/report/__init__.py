@@ -194,9 +194,10 @@ def cold_model_record(run_dir) -> dict:
     """
     from tuyere.case import load_case
     from tuyere.errors import CaseError
+    from tuyere.particles.system import GRAVITY
 
     run_dir = Path(run_dir)
-    s = rundir.read_json(run_dir / "summary.json") if (run_dir / "summary.json").is_file() else {}
+    s = rundir.read_json(run_dir / "summary.json")
     if s.get("case") != "cold-model" or s.get("stage") != "done" or not (run_dir / "case.toml").is_file():
         raise CaseError(f"--cold-model {run_dir}: a finished run of the cold-model case expected "
                         f"(case.toml, and summary.json with case 'cold-model' and stage 'done')")
@@ -209,12 +210,12 @@ def cold_model_record(run_dir) -> dict:
     return {**row, "source": str(run_dir.resolve()), "window_s": [t0, t1], "frames": s.get("void_frames"),
             "bed_height_m": height, "solid_fraction_bulk": phi, "blast_wall_time_s": s.get("blast_wall_time_s"),
             "bed_pressure_drop_median_pa": float(median(drops)) if drops else None,
-            "bed_weight_per_area_pa": (case.particles.density * phi * 9.81 * height) if phi and height else None}
+            "bed_weight_per_area_pa": (case.particles.density * phi * -GRAVITY[1] * height) if phi and height else None}
 
 
 def _section_cold_model(sweep_dir: Path, rows: list[dict]) -> str:
     head = "<h2>Cold model (paper Appendix B)</h2>"
-    rec = rundir.read_json(sweep_dir / COLD_FILE) if (sweep_dir / COLD_FILE).is_file() else {}
+    rec = rundir.read_json(sweep_dir / COLD_FILE)
     if not rec:
         return head + ('<p class="na">No cold-model run attached: <code>tuyere run cold-model --out RUN</code>, '
                        "then <code>tuyere sweep --report DIR --cold-model RUN</code>.</p>")
