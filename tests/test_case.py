@@ -60,6 +60,7 @@ def test_toml_round_trip(tmp_path):
         ("tuyere.axis_height=7.0", "tuyere.axis_height"),
         ("dem.step=1e-4", "dem.step"),  # 46 % of the Rayleigh step
         ("gas.turbulence=les", "gas.turbulence"),
+        ("gas.step=4e-5", "gas.step"),  # not a whole number of 5e-5 s DEM steps
     ],
 )
 def test_bad_input_names_the_key(override, key):

@@ -32,8 +32,8 @@ def minimum_fluidisation():
     return (-a + math.sqrt(a * a + 4 * b * w)) / (2 * b)
 
 
-def bed(u_sup):
-    case = load_case("tiny", [
+def bed(u_sup, *overrides):
+    case = load_case("tiny", [*overrides,
         f"domain.length={NX * D}", f"domain.height={NY * D}", f"domain.thickness={NZ * D}",
         f"particles.diameter={D}", f"particles.count={NX * NZ * LAYERS}", f"particles.density={RHO_P}",
         "particles.shear_modulus=1e7", "walls.shear_modulus=1e7", "dem.step=3e-5", "dem.settle_step=3e-5",
@@ -79,6 +79,14 @@ def test_fixed_bed_pressure_drop_is_ergun():
     # Newton's third law of the drag, to round-off
     ex = stepper.exchange
     assert np.allclose(ex.to_gas, -ex.to_particles, rtol=1e-12, atol=1e-15)
+
+
+def test_fixed_gas_step_is_taken_in_whole_dem_steps():
+    stepper, particles = bed(0.5 * minimum_fluidisation(), "gas.step=9e-5")
+    gas = stepper.initial_gas(particles)
+    assert stepper.interval(gas) == 3
+    gas = stepper.advance(particles, gas)
+    assert gas.time == pytest.approx(9e-5, rel=1e-12) and particles.step == 3
 
 
 @pytest.mark.parametrize("factor, lifts", [(0.85, False), (1.15, True)])

@@ -171,6 +171,20 @@ def test_failed_cases_resume_and_finished_cases_are_not_rerun(tiny, tmp_path):
     assert len(calls(out)) == n and res.failed == []
 
 
+def test_threads_sets_the_numba_threads_of_each_case(tiny, tmp_path):
+    import numba
+
+    def counting_run_one(case, run_dir, settled_path, *, resume):  # runs on a copy: it reports through a file
+        (Path(run_dir).parent / "threads.txt").write_text(str(numba.get_num_threads()))
+        return fake_run_one(case, run_dir, settled_path, resume=resume)
+
+    out = tmp_path / "sweep"
+    res = run_sweep(tiny, [40.0], out, run_one=counting_run_one, settle_one=fake_settle, scheduler="threads",
+                    threads=1, report=False)
+    assert res.failed == [] and (out / "threads.txt").read_text() == "1"
+    assert rundir.read_json(out / MANIFEST)["cases"]["v40"]["threads"] == 1
+
+
 _KILL_SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})
@@ -291,6 +305,7 @@ def run_cli(args, capsys):
     ["--velocities", "100,-3"],
     ["--velocities", "fast"],
     ["--workers", "0"],
+    ["--threads", "0"],
     ["--scheduler", "localhost:8786"],
     ["--set", "blast.sweep=[]"],
 ])

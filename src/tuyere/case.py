@@ -135,7 +135,7 @@ class Gas(_Section):
     cells: tuple[int, int, int] = Field((59, 135, 4), description="cells in x, y, z (z = 1 is the 2D option)")
     turbulence: Literal["k-epsilon", "laminar"] = Field("k-epsilon", description="turbulence model")
     outlet_pressure: float = Field(0.0, description="gauge pressure at the top outlet, Pa")
-    step: float = Field(0.0, ge=0, description="gas time step, s; 0 = the largest stable step")
+    step: float = Field(0.0, ge=0, description="gas time step, s (a whole number of DEM steps); 0 = the largest stable step")
     courant: float = Field(4.0, gt=0, le=50, description="Courant number of the largest stable step (implicit scheme)")
 
     @model_validator(mode="after")
@@ -217,6 +217,20 @@ class Case(_Section):
         w0, w1 = self.morphology.window
         if w1 <= w0:
             raise ValueError(f"morphology.window: t0 < t1 expected, got {[w0, w1]}")
+        return self
+
+    @model_validator(mode="after")
+    def _gas_step(self):
+        """A fixed gas step is a whole number of DEM steps: the coupled run advances the gas n DEM steps at a time."""
+        step, dem_step = self.gas.step, self.dem.step
+        if not step:
+            return self
+        if self.coupling.interval:
+            raise ValueError(f"gas.step: {step:g} s and coupling.interval = {self.coupling.interval} both fix the "
+                             "gas step; set one of them")
+        n = round(step / dem_step)
+        if n < 1 or abs(n * dem_step - step) > 1e-6 * step:
+            raise ValueError(f"gas.step: {step:g} s is not a whole number of DEM steps (dem.step = {dem_step:g} s)")
         return self
 
     @property

@@ -49,6 +49,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Callable
 
+from tuyere.constants import STANDARD_GRAVITY
+
 
 # ---------------------------------------------------------------- the laws
 
@@ -92,7 +94,7 @@ def nomura_depth(tuyere_diameter: float, raceway_factor: float) -> float:
 
 
 #: g used by the slot correlations (the implementing code's ``gravity``), m/s^2
-GRAVITY = 9.81
+GRAVITY = STANDARD_GRAVITY
 
 #: where the two slot correlations were read
 RAJNEESH_SOURCE = ("FerdinSagai/BF_Development, BF_Solver_Version_13/Z.0.2.Functions.h "

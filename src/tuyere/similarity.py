@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-G = 9.81  # m/s^2
+from tuyere.constants import STANDARD_GRAVITY as G
 
 
 def froude_numbers(case, *, solid_fraction: float = 0.6) -> dict:

@@ -140,9 +140,14 @@ def case_status(run_dir: Path) -> str:
     return "new"
 
 
-def _run_case_task(run_one_blob: bytes, case_data: dict, run_dir: str, settled_path: str, resume: bool) -> dict:
-    """What a worker runs for one velocity: ``run_one`` plus timing; returns its summary (a dict)."""
+def _run_case_task(run_one_blob: bytes, case_data: dict, run_dir: str, settled_path: str, resume: bool,
+                   threads: int | None = None) -> dict:
+    """What a worker runs for one velocity: ``run_one`` on ``threads`` numba threads, timed; returns its summary."""
     import cloudpickle
+    import numba
+
+    if threads:  # numba's thread count is per calling thread, so this holds for a threaded worker too
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
 
     run_one = cloudpickle.loads(run_one_blob)
     case = case_from_dict(case_data, "sweep case")
@@ -153,7 +158,8 @@ def _run_case_task(run_one_blob: bytes, case_data: dict, run_dir: str, settled_p
         summary = rundir.read_json(Path(run_dir) / "summary.json")
     if not isinstance(summary, dict):
         raise TypeError(f"run_one returned {type(summary).__name__}, a summary dict expected")
-    return {"summary": dict(summary), "task_wall_time_s": wall, "host": os.uname().nodename, "pid": os.getpid()}
+    return {"summary": dict(summary), "task_wall_time_s": wall, "host": os.uname().nodename, "pid": os.getpid(),
+            "threads": numba.get_num_threads()}
 
 
 # ---------------------------------------------------------------- the cluster
@@ -176,7 +182,8 @@ def default_workers(n_cases: int) -> int:
 class _Cluster:
     """A `distributed.Client` on a fresh LocalCluster, on a scheduler address, or one given."""
 
-    def __init__(self, scheduler, n_workers: int, *, connect_timeout: float = CONNECT_TIMEOUT_S):
+    def __init__(self, scheduler, n_workers: int, *, threads: int | None = None,
+                 connect_timeout: float = CONNECT_TIMEOUT_S):
         self.cluster = None
         self.own_client = True
         self.description = ""
@@ -190,7 +197,7 @@ class _Cluster:
             from distributed import LocalCluster
 
             processes = scheduler != "threads"
-            env = {"NUMBA_NUM_THREADS": str(max(1, (os.cpu_count() or 1) // n_workers))}
+            env = {"NUMBA_NUM_THREADS": str(threads or max(1, (os.cpu_count() or 1) // n_workers))}
             kwargs = dict(n_workers=n_workers, threads_per_worker=1, processes=processes,
                           dashboard_address=None, silence_logs=40)
             if processes:
@@ -269,8 +276,9 @@ def _load_manifest(out_dir: Path, case: Case) -> dict:
 
 
 def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one: Callable,
-              scheduler=None, n_workers: int | None = None, progress: Callable | None = None,
-              report: bool = True, connect_timeout: float = CONNECT_TIMEOUT_S) -> SweepResult:
+              scheduler=None, n_workers: int | None = None, threads: int | None = None,
+              progress: Callable | None = None, report: bool = True,
+              connect_timeout: float = CONNECT_TIMEOUT_S) -> SweepResult:
     """Settle ``case``'s bed once and run one case per velocity from it, as Dask tasks.
 
     Parameters
@@ -297,6 +305,10 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
         or a Client to use as it is.
     n_workers : int, optional
         Workers of the LocalCluster; default one a core, at most one a case.
+    threads : int, optional
+        Numba threads per case; default cores / workers on a LocalCluster of
+        processes, and whatever the worker has otherwise. Capped at the
+        worker's ``NUMBA_NUM_THREADS``.
     progress : callable, optional
         Called with one dict per event (``event`` = settle-start, settle-done,
         case-skip, case-start, case-done, case-failed, done).
@@ -315,6 +327,8 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
     velocities = check_velocities(velocities)
     if n_workers is not None and int(n_workers) < 1:
         raise CaseError(f"--workers {n_workers}: a positive number of workers expected")
+    if threads is not None and int(threads) < 1:
+        raise CaseError(f"--threads {threads}: a positive number of threads expected")
     if isinstance(scheduler, str) and scheduler not in ("processes", "threads"):
         check_scheduler_address(scheduler)
     out_dir = Path(out_dir).resolve()
@@ -355,7 +369,7 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
         blob = cloudpickle.dumps(run_one)
         workers = n_workers or default_workers(len(todo))
         # connect first: an unreachable scheduler is found before a long settle
-        cluster = _Cluster(scheduler, workers, connect_timeout=connect_timeout)
+        cluster = _Cluster(scheduler, workers, threads=threads, connect_timeout=connect_timeout)
         manifest["scheduler"] = cluster.description
         try:
             # 2. the settled bed, once
@@ -367,7 +381,7 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
                     shutil.rmtree(run_dir)
                 jobs.append((v, name, run_dir, status == "resume"))
             # 3. the cases, as Dask tasks
-            _run_tasks(cluster, blob, case, jobs, settled_path, manifest, out_dir, progress)
+            _run_tasks(cluster, blob, case, jobs, settled_path, manifest, out_dir, progress, threads)
         finally:
             cluster.close()
 
@@ -405,7 +419,7 @@ def _settle(case: Case, settled_path: Path, settle_one: Callable, manifest: dict
 
 
 def _run_tasks(cluster: _Cluster, blob: bytes, case: Case, todo, settled_path: Path, manifest: dict,
-               out_dir: Path, progress) -> None:
+               out_dir: Path, progress, threads: int | None) -> None:
     from distributed import as_completed
 
     client = cluster.client
@@ -413,7 +427,7 @@ def _run_tasks(cluster: _Cluster, blob: bytes, case: Case, todo, settled_path: P
     futures = {}
     for v, name, run_dir, resume in todo:
         data = case_for_velocity(case, v).model_dump(mode="json")
-        fut = client.submit(_run_case_task, blob, data, str(run_dir), str(settled_path), resume,
+        fut = client.submit(_run_case_task, blob, data, str(run_dir), str(settled_path), resume, threads,
                             key=f"tuyere-case-{name}-{time.time_ns()}", pure=False)
         futures[fut] = (v, name, run_dir, resume)
         cases[name].update(status="running", resume=resume, submitted=_now(),
@@ -437,7 +451,7 @@ def _run_tasks(cluster: _Cluster, blob: bytes, case: Case, todo, settled_path: P
             done = summary.get("stage", "done") == "done" or case_status(run_dir) == "done"
             entry.update(status="done" if done else "incomplete", summary=summary,
                          task_wall_time_s=out["task_wall_time_s"], host=out["host"], pid=out["pid"],
-                         finished=_now())
+                         threads=out["threads"], finished=_now())
             _emit(progress, event="case-done", velocity=v, run_dir=str(run_dir), summary=summary,
                   wall_time_s=out["task_wall_time_s"])
         rundir.write_json_atomic(out_dir / MANIFEST, manifest)

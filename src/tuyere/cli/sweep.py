@@ -50,6 +50,8 @@ def _printer(quiet: bool):
 @click.option("--connect-timeout", type=float, default=10.0, show_default=True, metavar="SECONDS",
               help="How long to wait for --scheduler to answer.")
 @click.option("--workers", type=int, help="Worker processes of the local cluster (default: one a core, at most one a case).")
+@click.option("--threads", type=int, help="Numba threads per case (default: cores / workers on the local cluster; "
+              "at most the worker's NUMBA_NUM_THREADS).")
 @click.option("--report", "report_dir", type=click.Path(file_okay=False), help="Only (re)build the table, figures and report.html of this sweep folder.")
 @click.option("--cold-model", "cold_run", type=click.Path(file_okay=False), metavar="RUN_DIR",
               help="With --report: a finished cold-model run whose void the report sets beside the experiment's.")
@@ -57,8 +59,8 @@ def _printer(quiet: bool):
 @force_option
 @quiet_option
 @json_option
-def sweep(case, velocities, out, scheduler, connect_timeout, workers, report_dir, cold_run, overrides, force, quiet,
-          as_json):
+def sweep(case, velocities, out, scheduler, connect_timeout, workers, threads, report_dir, cold_run, overrides, force,
+          quiet, as_json):
     """Run CASE at several blast velocities from one settled bed, in parallel on Dask.
 
     Writes one run folder a velocity (v168/, v184/, ...), table.csv,
@@ -86,14 +88,13 @@ def sweep(case, velocities, out, scheduler, connect_timeout, workers, report_dir
         raise CaseError("--out DIR missing: the sweep folder")
     c = load_case(case, overrides, force=force)
     vs = parse_velocities(velocities) if velocities is not None else check_velocities(c.blast.sweep)
-    if workers is not None and workers < 1:
-        raise CaseError(f"--workers {workers}: a positive number of workers expected")
     if not connect_timeout > 0:
         raise CaseError(f"--connect-timeout {connect_timeout:g}: a positive number of seconds expected")
     if scheduler is not None:
         check_scheduler_address(scheduler)
     result = run_sweep(c, vs, out, run_one=runner.blast_case, settle_one=runner.settle_one, scheduler=scheduler,
-                       n_workers=workers, progress=_printer(quiet or as_json), connect_timeout=connect_timeout)
+                       n_workers=workers, threads=threads, progress=_printer(quiet or as_json),
+                       connect_timeout=connect_timeout)
     if as_json:
         from tuyere.report import collect_rows
 

@@ -67,6 +67,7 @@ class CoupledStepper:
         self.pressure_force = c.pressure_gradient_force
         self.rho, self.mu = case.gas.density, case.gas.viscosity
         self.exchange = Exchange()
+        self.gas_step_interval = round(case.gas.step / case.dem.step)  # 0: automatic (whole: `Case` checks it)
 
     def void_fraction(self, particles) -> np.ndarray:
         """Gas volume fraction per cell of the particles, floored at coupling.void_fraction_min."""
@@ -78,10 +79,14 @@ class CoupledStepper:
         return self.gas.initial_state(self.void_fraction(particles))
 
     def interval(self, gas_state) -> int:
-        """DEM steps per gas step: coupling.interval, or as many as the gas's stable step allows."""
+        """DEM steps per gas step: coupling.interval, gas.step in DEM steps, or as many as the stable step allows.
+
+        A ``gas.step`` above the stable step raises `CaseError` (`GasSolver.time_step`).
+        """
         if self.case.coupling.interval:
             return self.case.coupling.interval
-        return max(1, math.floor(self.gas.max_stable_dt(gas_state) / self.dem.dt))
+        dt = self.gas.time_step(gas_state)
+        return self.gas_step_interval or max(1, math.floor(dt / self.dem.dt))
 
     def advance(self, particles, gas_state, n_steps: int | None = None):
         """One coupling step; particles in place, returns the new gas state."""
@@ -102,8 +107,8 @@ class CoupledStepper:
         force = drag.copy()
         if self.pressure_force:
             grad = gas_velocity_at_particles(maps, face_pressure_gradient(self.grid, new.p))
-            # the gas stores p - rho g.x: grad p = grad p_mod + rho g, g = (0, -9.81, 0)
-            grad[:, 1] -= self.rho * 9.81
+            # the gas stores p - rho g.x: grad p = grad p_mod + rho g
+            grad += self.rho * np.asarray(self.dem.gravity)
             force -= vol[:, None] * grad
         given = np.array([np.sum(self.grid.cell_volume * (sink.source[a] - sink.coefficient[a] * new.u[a]))
                           for a in range(3)])

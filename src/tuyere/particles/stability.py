@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+from tuyere.constants import STANDARD_GRAVITY
+
 
 def rayleigh_time_step(radius, density, shear_modulus, poisson_ratio):
     """Rayleigh time step of the smallest sphere (s).
@@ -78,9 +80,9 @@ def stable_time_step(case, *, coordination: float = 6.0, force_factor: float = 3
     e = young_modulus(p.shear_modulus, p.poisson_ratio)
     es = effective_modulus(e, p.poisson_ratio, e, p.poisson_ratio)
     gs = effective_shear_modulus(e, p.poisson_ratio, e, p.poisson_ratio)
-    phi, g = 0.6, 9.81
+    phi = 0.6
     height = bed_volume_estimate(case, phi)
-    sigma = phi * p.density * g * height
+    sigma = phi * p.density * STANDARD_GRAVITY * height
     force = force_factor * sigma * math.pi * (2 * rm) ** 2 / (phi * coordination)
     rstar = 0.5 * r
     mstar = 0.5 * 4.0 / 3.0 * math.pi * r**3 * p.density

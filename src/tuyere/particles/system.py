@@ -25,12 +25,13 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from tuyere.constants import STANDARD_GRAVITY
 from tuyere.errors import CaseError, SimulationError
 from tuyere.particles import _kernels
 from tuyere.particles.contact import damping_factor, effective_modulus, effective_shear_modulus, young_modulus
 from tuyere.particles.state import FluidForcing, ParticleState
 
-GRAVITY = (0.0, -9.81, 0.0)
+GRAVITY = (0.0, -STANDARD_GRAVITY, 0.0)
 
 #: below this many particles a step runs on one thread (starting the threads
 #: of a parallel region costs more than the work); the results do not change.
