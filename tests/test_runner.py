@@ -110,3 +110,38 @@ def test_cached_settle_continues_a_killed_settle(tmp_path, monkeypatch):
         runner.cached_settled_bed(case, quiet=True)
     assert seen == {"time": 0.123, "dir": tmp_dir}
     assert (tmp_dir / runner.CHECKPOINT).is_file()  # the checkpoint was kept, not cleared
+
+
+def test_blast_from_a_given_bed_with_other_contact(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
+    bed = tmp_path / "bed"
+    main(["run", "tiny", "--settle-only", "--out", str(bed), "--quiet", *SMALL])
+    out = tmp_path / "run"
+    # rolling friction changes the settled-bed key: without --bed this would settle a new bed
+    main(["run", "tiny", "--bed", str(bed / "settled.h5"), "--out", str(out), "--quiet", "--json", *SMALL,
+          "--set", "contact.rolling_friction=0.0", "--set", "time.end=0.02", "--set", "morphology.window=[0, 0.02]"])
+    s = json.loads((out / "summary.json").read_text())
+    settled = json.loads((bed / "summary.json").read_text())
+    assert s["stage"] == "done" and s["settled_bed"] == str(bed / "settled.h5")
+    assert s["bed_height_m"] == settled["bed_height_m"] and s["particles"] == settled["particles"]
+    assert not (tmp_path / "cache" / "settled").exists()  # nothing settled
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--bed", "missing.h5"], "--bed missing.h5: no such file"),
+    (["--bed", __file__], "not a readable particle state"),
+    (["--bed", "BED", "--settle-only"], "--bed FILE and --settle-only exclude each other"),
+    (["--bed", "BED", "--set", "particles.diameter=0.03"], "the case has"),
+])
+def test_bad_bed_one_line_exit_2(extra, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
+    bed = tmp_path / "bed"
+    if "BED" in extra:
+        main(["run", "tiny", "--settle-only", "--out", str(bed), "--quiet", *SMALL])
+        capsys.readouterr()
+    args = [str(bed / "settled.h5") if a == "BED" else a for a in extra]
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "tiny", "--out", str(tmp_path / "run"), "--quiet", *SMALL, *args])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and message in err and err.count("\n") == 1
+    assert not (tmp_path / "run").exists()

@@ -218,6 +218,28 @@ def summary_line(summary: dict) -> str:
 
 
 
+def load_bed(case: Case, path: str | Path):
+    """The settled bed at ``path``, checked against ``case``: radii in its range, centres in its slot.
+
+    Raises `CaseError` naming the file for an unreadable bed or one of another case.
+    """
+    import numpy as np
+
+    from tuyere.particles import load_state
+
+    state = load_state(path)
+    p, d = case.particles, case.domain
+    r = state.radius
+    if len(r) == 0 or r.min() < 0.999 * p.radius_min or r.max() > 1.001 * p.radius_max:
+        raise CaseError(f"{path}: a bed of {len(r)} spheres of radius {r.min() if len(r) else 0:g}-"
+                        f"{r.max() if len(r) else 0:g} m, the case has {p.radius_min:g}-{p.radius_max:g} m")
+    x, margin = state.position, p.radius_max  # z is wrapped only at list builds
+    if np.any(x < -margin) or np.any(x > np.array([d.length, d.height, d.thickness]) + margin):
+        raise CaseError(f"{path}: sphere centres outside the case's {d.length:g} x {d.height:g} x "
+                        f"{d.thickness:g} m slot: a bed of another case")
+    return state
+
+
 def blast_case(case: Case, run_dir: str | Path, settled_path: str | Path | None = None, *,
                resume: bool = False, quiet: bool = False) -> dict:
     """The coupled blast of ``case`` in ``run_dir`` from a settled bed, then the void morphology.
@@ -228,7 +250,7 @@ def blast_case(case: Case, run_dir: str | Path, settled_path: str | Path | None 
     """
     from tuyere.blast import BlastRun
     from tuyere.morphology.analysis import morph_run
-    from tuyere.particles import bed_statistics, load_state
+    from tuyere.particles import bed_statistics
 
     run_dir = Path(run_dir)
     if not (run_dir / "case.toml").is_file():
@@ -236,7 +258,7 @@ def blast_case(case: Case, run_dir: str | Path, settled_path: str | Path | None 
     blast = BlastRun(case, run_dir)
     particles, gas = blast.restore() if resume else (None, None)
     if particles is None:
-        particles = load_state(settled_path) if settled_path else cached_settled_bed(case, quiet=quiet)
+        particles = load_bed(case, settled_path) if settled_path else cached_settled_bed(case, quiet=quiet)
         rundir.update_summary(run_dir, settled_bed=str(settled_path or settled_bed_path(case)),
                               **bed_statistics(particles, case))
     rundir.update_summary(run_dir, stage="blasting")

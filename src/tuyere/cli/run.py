@@ -21,32 +21,42 @@ from tuyere.cli.options import emit, force_option, json_option, quiet_option, se
 @force_option
 @click.option("--settle-only", is_flag=True, help="Only fill and settle the bed.")
 @click.option("--out", type=click.Path(file_okay=False), help="Run directory (default: a new folder under ./runs/).")
+@click.option("--bed", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Blast from this settled bed (e.g. a sweep's settled/settled.h5) instead of the case's own.")
 @click.option("--resume", "resume_dir", type=click.Path(file_okay=False), help="Continue the run in this directory from its last checkpoint.")
 @quiet_option
 @json_option
-def run(case, overrides, force, settle_only, out, resume_dir, quiet, as_json):
+def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_json):
     """Run CASE (a preset name or a .toml file) into a run directory.
 
     Settles the bed (or reuses the cached settled bed of the same particles
     and geometry), blasts for time.end with frames every time.frame_interval,
-    and measures the void. --settle-only stops after settling.
+    and measures the void. --settle-only stops after settling. --bed blasts
+    a bed settled before, e.g. to change the contact or the gas on the same
+    packing.
     """
     if resume_dir:
-        if case:
-            raise CaseError("--resume DIR takes no CASE: the run directory holds its case")
+        if case or bed:
+            raise CaseError("--resume DIR takes no CASE or --bed: the run directory holds its case and bed")
         summary = runner.resume(resume_dir, quiet=quiet)
         run_dir = Path(resume_dir)
     else:
         if not case:
             raise CaseError("CASE missing: a preset name (tuyere cases) or a .toml file expected")
         c = load_case(case, overrides, force=force)
+        if bed:
+            if settle_only:
+                raise CaseError("--bed FILE and --settle-only exclude each other")
+            if not Path(bed).is_file():
+                raise CaseError(f"--bed {bed}: no such file")
+            runner.load_bed(c, bed)  # refuse a bed of another case before making the run folder
         run_dir = runner.start_run(c, out, mode="settle-only" if settle_only else "blast")
         if not quiet and not as_json:
             click.echo(f"run directory: {run_dir}")
         if settle_only:
             _, summary = runner.settle_bed(c, run_dir, quiet=quiet)
         else:
-            summary = runner.blast_case(c, run_dir, quiet=quiet)
+            summary = runner.blast_case(c, run_dir, bed, quiet=quiet)
     _report(summary, run_dir, as_json)
 
 
