@@ -19,7 +19,9 @@ def random_bed(grid, n, seed=0):
     rng = np.random.default_rng(seed)
     lo = np.array([0.0, 0.0, 0.0]) + 0.01
     hi = np.array(grid.lengths) - 0.01
-    pos = rng.uniform(lo, hi, size=(n, 3))
+    pos = rng.uniform(lo, hi, size=(4 * n, 3))
+    cell = np.floor(pos / np.array(grid.spacing)).astype(int)
+    pos = pos[~grid.blocked[tuple(cell.T)]][:n]  # none inside the tuyere, where no sphere can be
     return pos, np.full(n, 0.01), rng
 
 

@@ -1,5 +1,7 @@
 """The tuyere jet into a frozen bed, outputs, and bad input."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -91,9 +93,34 @@ def test_gas_snapshot_round_trip(tmp_path):
 # ---------------------------------------------------------------- bad input
 
 def test_grid_too_coarse_for_the_tuyere_names_gas_cells():
-    case = load_case("tiny", ["gas.cells=[27, 4, 4]"])  # y centres 0.125, 0.375, ...: none within side/2 of the axis
+    case = load_case("tiny", ["gas.cells=[27, 3, 4]"])  # y centres 0.167, 0.5, 0.833: none within side/2 of the axis
     with pytest.raises(CaseError, match=r"^gas\.cells: .*too coarse"):
         GasGrid.from_case(case)
+
+
+@pytest.mark.parametrize("cells, extra, covered, axis", [
+    ([27, 30, 2], [], "75%", 1),  # 33.3 mm cells: the 44.3 mm opening covers one
+    ([27, 45, 3], ["domain.thickness=0.0886"], "67%", 2),  # 29.5 mm cells in z: it covers the middle one
+])
+def test_inlet_must_carry_the_whole_opening(cells, extra, covered, axis):
+    case = load_case("tiny", [f"gas.cells={cells}", *extra])
+    with pytest.raises(CaseError, match=r"^gas\.cells: the tuyere's 44\.3 mm opening covers") as err:
+        GasGrid.from_case(case)
+    msg = str(err.value)
+    assert f"{covered} of its width in {'xyz'[axis]}" in msg and "\n" not in msg
+    # the count it suggests carries the opening whole
+    suggested = int(re.search(r"e\.g\. (\d+) cells in", msg).group(1))
+    cells[axis] = suggested
+    grid = GasGrid.from_case(load_case("tiny", [f"gas.cells={cells}", *extra]))
+    assert grid.inlet.sum() * grid.spacing[1] * grid.spacing[2] == pytest.approx(0.0443**2, rel=0.1)
+
+
+def test_presets_inlets_carry_the_tuyere_opening():
+    for name in ("tiny", "paper-slot", "cold-model"):
+        case = load_case(name)
+        grid = GasGrid.from_case(case)
+        area = grid.inlet.sum() * grid.spacing[1] * grid.spacing[2]
+        assert area == pytest.approx(case.tuyere.side**2, rel=0.01), name
 
 
 def test_tip_on_the_far_wall_is_a_blocked_inlet():
@@ -137,3 +164,13 @@ def test_diverging_step_names_step_cell_quantity_and_saves_last_good_state(tmp_p
     with pytest.raises(SimulationError, match=r"gas step 2 .*momentum x is not finite at cell \(1[12], 20, 1\)"):
         solver.step(state, solver.time_step(state), sink_explicit=bad)
     assert len(saved) == 1 and read_gas_snapshot(saved[0]).step == 1
+
+
+def test_run_with_a_grid_that_misses_the_opening_stops_before_settling(tmp_path, capsys):
+    from tuyere.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "tiny", "--set", "gas.cells=[27, 30, 2]", "--out", str(tmp_path / "run"), "--quiet"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.startswith("error: gas.cells: ") and err.count("\n") == 1
+    assert not (tmp_path / "run").exists()

@@ -162,7 +162,8 @@ def run_dir(tmp_path):
 
     run = tmp_path / "run"
     run.mkdir()
-    case = load_case("tiny", ["morphology.window=[0.5, 1.0]", "tuyere.protrusion=0.06", "tuyere.side=0.03"])
+    case = load_case("tiny", ["morphology.window=[0.5, 1.0]", "tuyere.protrusion=0.06", "tuyere.side=0.03",
+                              "tuyere.axis_height=0.1"])
     (run / "case.toml").write_text(case.to_toml())
     bed = _bed()
     for i, (t, rad) in enumerate(zip(np.arange(0.4, 1.05, 0.1), RADII)):

@@ -38,7 +38,15 @@ class Interrupted(TuyereError):
 
 
 def start_run(case: Case, out: str | Path | None = None, *, mode: str = "settle-only") -> Path:
-    """Make the run directory, write the resolved case and a first summary."""
+    """Make the run directory, write the resolved case and a first summary.
+
+    A blast's gas grid is built first, so that one that misses the tuyere
+    (`GasGrid.from_case`) fails before the settle, with no folder made.
+    """
+    if mode == "blast":
+        from tuyere.gas import GasGrid
+
+        GasGrid.from_case(case)
     if out is None:
         run_dir = rundir.new_run_dir(case.name)
     else:

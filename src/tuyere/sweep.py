@@ -325,6 +325,9 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
         Bad velocities, an out folder that holds another sweep, an unreachable scheduler.
     """
     velocities = check_velocities(velocities)
+    from tuyere.gas import GasGrid
+
+    GasGrid.from_case(case)  # a grid that misses the tuyere fails before the settle
     if n_workers is not None and int(n_workers) < 1:
         raise CaseError(f"--workers {n_workers}: a positive number of workers expected")
     if threads is not None and int(threads) < 1:

@@ -27,6 +27,28 @@ from tuyere.gas import _kernels as K
 WALL, OUTLET, PERIODIC = K.WALL, K.OUTLET, K.PERIODIC
 _BC_NAMES = {"wall": WALL, "outlet": OUTLET, "periodic": PERIODIC}
 
+#: how far the cells an opening covers may be from its width (the blast's flow scales with it)
+INLET_WIDTH_TOLERANCE = 0.05
+
+
+def covered_width(n: int, extent: float, centre: float, side: float) -> float:
+    """Width of the cells of ``n`` over ``extent`` whose centres lie within ``side``/2 of ``centre``, m."""
+    h = extent / n
+    return float(np.sum(np.abs((np.arange(n) + 0.5) * h - centre) < 0.5 * side)) * h
+
+
+def _check_opening(axis: str, n: int, extent: float, centre: float, side: float) -> None:
+    """`CaseError` naming gas.cells when the opening's cells along ``axis`` miss its width by > the tolerance."""
+    ratio = covered_width(n, extent, centre, side) / side
+    if abs(ratio - 1) <= INLET_WIDTH_TOLERANCE:
+        return
+    fits = [m for m in range(1, 4 * n + 8)
+            if abs(covered_width(m, extent, centre, side) / side - 1) <= INLET_WIDTH_TOLERANCE]
+    hint = f"; e.g. {min(fits, key=lambda m: abs(m - n))} cells in {axis}" if fits else ""
+    raise CaseError(f"gas.cells: the tuyere's {side * 1e3:.4g} mm opening covers {ratio:.0%} of its width in {axis} "
+                    f"on {n} cells ({extent / n * 1e3:.4g} mm each), so the blast would carry {ratio:.0%} of its "
+                    f"flow there; choose cells whose centres it covers in whole{hint}, or move the tuyere")
+
 
 @dataclass(frozen=True, eq=False)
 class GasGrid:
@@ -93,8 +115,9 @@ class GasGrid:
         2D, nz = 1, the box spans the thickness). The inlet is the set of
         x-faces at the tip (the first face past the blocked columns). The
         discrete tip lies within half a cell of ``tuyere.protrusion`` by
-        construction; the opening must cover at least one cell in y and in z,
-        else `CaseError` naming ``gas.cells``.
+        construction; the opening's cells must make up its width in y and in
+        z to `INLET_WIDTH_TOLERANCE` (the flow of the blast is the inlet
+        velocity times their area), else `CaseError` naming ``gas.cells``.
         """
         d, t = case.domain, case.tuyere
         bc_z = "wall" if case.walls.front_back else "periodic"
@@ -111,6 +134,9 @@ class GasGrid:
         if not in_z.any():
             raise CaseError(f"gas.cells: cells of {grid.spacing[2]:.4g} m in z are too coarse for the "
                             f"tuyere (side {t.side} m covers no cell centre); use nz = 1 (2D) or more cells")
+        _check_opening("y", ny, d.height, t.axis_height, t.side)
+        if nz > 1:
+            _check_opening("z", nz, d.thickness, 0.5 * d.thickness, t.side)
         if n_tip >= nx:
             raise CaseError(f"tuyere.protrusion: the tip at {t.protrusion} m rounds to the right wall on "
                             f"{nx} cells; the inlet would be blocked")
