@@ -225,7 +225,6 @@ def summary_line(summary: dict) -> str:
                      for k in keys if k in summary)
 
 
-
 def load_bed(case: Case, path: str | Path):
     """The settled bed at ``path``, checked against ``case``: radii in its range, centres in its slot.
 
