@@ -237,9 +237,11 @@ def load_bed(case: Case, path: str | Path):
     state = load_state(path)
     p, d = case.particles, case.domain
     r = state.radius
-    if len(r) == 0 or r.min() < 0.999 * p.radius_min or r.max() > 1.001 * p.radius_max:
-        raise CaseError(f"{path}: a bed of {len(r)} spheres of radius {r.min() if len(r) else 0:g}-"
-                        f"{r.max() if len(r) else 0:g} m, the case has {p.radius_min:g}-{p.radius_max:g} m")
+    if len(r) == 0:
+        raise CaseError(f"{path}: a bed without spheres")
+    if r.min() < 0.999 * p.radius_min or r.max() > 1.001 * p.radius_max:
+        raise CaseError(f"{path}: a bed of {len(r)} spheres of radius {r.min():g}-{r.max():g} m, "
+                        f"the case has {p.radius_min:g}-{p.radius_max:g} m")
     x, margin = state.position, p.radius_max  # z is wrapped only at list builds
     if np.any(x < -margin) or np.any(x > np.array([d.length, d.height, d.thickness]) + margin):
         raise CaseError(f"{path}: sphere centres outside the case's {d.length:g} x {d.height:g} x "
