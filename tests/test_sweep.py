@@ -185,6 +185,33 @@ def test_threads_sets_the_numba_threads_of_each_case(tiny, tmp_path):
     assert rundir.read_json(out / MANIFEST)["cases"]["v40"]["threads"] == 1
 
 
+_CLUSTER_SCRIPT = """
+import sys
+import numba  # at the top of the main script, as in the tuyere command: a spawned worker imports it too
+sys.path.insert(0, {tests!r})
+import cloudpickle, test_sweep as t
+cloudpickle.register_pickle_by_value(t)
+from tuyere.case import load_case
+from tuyere.sweep import run_sweep
+if __name__ == "__main__":
+    run_sweep(load_case("tiny"), [40.0, 60.0], {out!r}, run_one=t.fake_run_one, settle_one=t.fake_settle,
+              n_workers=2, report=False)
+"""
+
+
+def test_local_process_cluster_shares_the_cores_between_its_workers(tmp_path):
+    # a spawned worker imports the main script's numba (all cores) before a Nanny's env=
+    # reaches it, so the share is set in each task: 2 workers on 2 cores once ran 2 threads each
+    out = tmp_path / "sweep"
+    script = tmp_path / "sweep_script.py"
+    script.write_text(_CLUSTER_SCRIPT.format(tests=str(TESTS_DIR), out=str(out)))
+    subprocess.run([sys.executable, str(script)], check=True, timeout=120)
+    manifest = rundir.read_json(out / MANIFEST)
+    assert manifest["scheduler"] == "LocalCluster (2 processes)"
+    share = max(1, (os.cpu_count() or 1) // 2)
+    assert [manifest["cases"][n]["threads"] for n in ("v40", "v60")] == [share, share]
+
+
 _KILL_SCRIPT = """
 import sys
 sys.path.insert(0, {tests!r})

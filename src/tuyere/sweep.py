@@ -187,6 +187,7 @@ class _Cluster:
         self.cluster = None
         self.own_client = True
         self.description = ""
+        self.threads = threads  # numba threads per case; None: the worker's own
         from distributed import Client
 
         if scheduler is not None and not isinstance(scheduler, str):
@@ -197,12 +198,12 @@ class _Cluster:
             from distributed import LocalCluster
 
             processes = scheduler != "threads"
-            env = {"NUMBA_NUM_THREADS": str(threads or max(1, (os.cpu_count() or 1) // n_workers))}
-            kwargs = dict(n_workers=n_workers, threads_per_worker=1, processes=processes,
-                          dashboard_address=None, silence_logs=40)
-            if processes:
-                kwargs["env"] = env
-            self.cluster = LocalCluster(**kwargs)
+            if processes and threads is None:
+                # set in the task: a worker process has imported numba (all cores) before a
+                # Nanny's env= would reach it, so 2 workers on 2 cores would run 4 threads
+                self.threads = max(1, (os.cpu_count() or 1) // n_workers)
+            self.cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes,
+                                        dashboard_address=None, silence_logs=40)
             self.client = Client(self.cluster)
             self.description = f"LocalCluster ({n_workers} {'processes' if processes else 'threads'})"
             return
@@ -384,7 +385,7 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
                     shutil.rmtree(run_dir)
                 jobs.append((v, name, run_dir, status == "resume"))
             # 3. the cases, as Dask tasks
-            _run_tasks(cluster, blob, case, jobs, settled_path, manifest, out_dir, progress, threads)
+            _run_tasks(cluster, blob, case, jobs, settled_path, manifest, out_dir, progress, cluster.threads)
         finally:
             cluster.close()
 
