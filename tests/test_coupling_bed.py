@@ -65,9 +65,12 @@ def test_lattice_void_fraction_is_exact():
     assert np.allclose(eps[:, LAYERS:], 1.0)
 
 
-def test_fixed_bed_pressure_drop_is_ergun():
+@pytest.mark.parametrize("overrides", [(), ("coupling.smoothing_length=0.005",)])
+def test_fixed_bed_pressure_drop_is_ergun(overrides):
+    # smoothing over half a cell changes the interior rows' eps by e^-5 of the surface's jump
     u = 0.5 * minimum_fluidisation()
-    stepper, particles = bed(u)
+    stepper, particles = bed(u, *overrides)
+    assert (stepper.smoothing is not None) == bool(overrides)
     y0 = particles.position[np.argsort(particles.ids), 1]
     gas = run(stepper, particles, 0.06)
     p = gas.p.mean(axis=(0, 2))  # modified pressure: the gas's own hydrostatic head is taken out

@@ -4,7 +4,8 @@ One coupling step advances the gas by Dt = n dt_DEM and the particles by n
 DEM steps:
 
 1. map the particles onto the grid (divided or centre mapping): the gas
-   volume fraction eps per cell and the face weights of the exchange;
+   volume fraction eps per cell (optionally diffusion-smoothed,
+   `coupling.smoothing_length`) and the face weights of the exchange;
 2. at each particle: gas velocity u_i (old gas state), eps_i, slip |u_i - v_i|,
    the drag coefficient K_i = beta V_i / (1 - eps_i) (Gidaspow);
 3. the gas step with the drag on its diagonal: S_f = sum_i w_if K_i (v_i - u_f)
@@ -27,6 +28,7 @@ import numpy as np
 
 from tuyere.coupling.drag import particle_drag_coefficient
 from tuyere.coupling.exchange import face_maps, face_pressure_gradient, face_sink, gas_velocity_at_particles
+from tuyere.coupling.smoothing import SolidSmoothing
 from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
 from tuyere.gas import GasGrid, GasSolver
 from tuyere.particles import DEMSystem
@@ -64,6 +66,7 @@ class CoupledStepper:
                                   self.grid.shape, self.grid.periodic(2))
         c = case.coupling
         self.method, self.eps_min, self.law = c.void_fraction, c.void_fraction_min, c.drag
+        self.smoothing = SolidSmoothing.of_grid(self.grid, c.smoothing_length) if c.smoothing_length > 0 else None
         self.pressure_force = c.pressure_gradient_force
         self.rho, self.mu = case.gas.density, case.gas.viscosity
         self.exchange = Exchange()
@@ -72,7 +75,8 @@ class CoupledStepper:
     def void_fraction(self, particles) -> np.ndarray:
         """Gas volume fraction per cell of the particles, floored at coupling.void_fraction_min."""
         cmap = map_particles(particles.position, particles.radius, self.cells, method=self.method)
-        return void_fraction(cmap, _volume(particles.radius), self.grid.cell_volume, floor=self.eps_min)
+        return void_fraction(cmap, _volume(particles.radius), self.grid.cell_volume, floor=self.eps_min,
+                             smoothing=self.smoothing)
 
     def initial_gas(self, particles):
         """Gas at rest in the bed of ``particles``."""
@@ -95,7 +99,7 @@ class CoupledStepper:
         pos, rad, v = particles.position, particles.radius, particles.velocity.copy()
         cmap = map_particles(pos, rad, self.cells, method=self.method)
         vol = _volume(rad)
-        eps = void_fraction(cmap, vol, self.grid.cell_volume, floor=self.eps_min)
+        eps = void_fraction(cmap, vol, self.grid.cell_volume, floor=self.eps_min, smoothing=self.smoothing)
         maps = face_maps(pos, rad, self.grid, method=self.method)
         eps_i = cmap.interpolate(eps)
         slip = np.linalg.norm(gas_velocity_at_particles(maps, gas_state.u) - v, axis=1)

@@ -120,7 +120,14 @@ def map_particles(position: np.ndarray, radius: np.ndarray, geometry: CellGeomet
     return GridMap(index, np.full(index.shape, 1.0 / len(pts)), geometry.shape)
 
 
-def void_fraction(cell_map: GridMap, volume: np.ndarray, cell_volume: float, *, floor: float = 0.0) -> np.ndarray:
-    """Gas volume fraction per cell: eps_c = max(1 - sum_i w_ic V_i / V_c, floor)."""
+def void_fraction(cell_map: GridMap, volume: np.ndarray, cell_volume: float, *, floor: float = 0.0,
+                  smoothing=None) -> np.ndarray:
+    """Gas volume fraction per cell: eps_c = max(1 - phi_c, floor), phi_c = sum_i w_ic V_i / V_c.
+
+    ``smoothing`` (e.g. `tuyere.coupling.smoothing.SolidSmoothing`) maps phi to
+    a smoothed phi before the floor.
+    """
     solid = cell_map.distribute(volume) / cell_volume
+    if smoothing is not None:
+        solid = smoothing(solid)
     return np.maximum(1.0 - solid, floor)
