@@ -10,6 +10,8 @@ atomically), so that a kill at any moment leaves a consistent pair.
 
 from __future__ import annotations
 
+import math
+
 import time
 from pathlib import Path
 
@@ -23,6 +25,18 @@ from tuyere.particles import load_state, save_state
 from tuyere.progress import SimProgress
 
 CHECKPOINT_DIR = "checkpoint"
+
+
+def frame_step(n_max: int, n_left: int) -> int:
+    """DEM steps of the next gas step: at most ``n_max``, the ``n_left`` to the next frame in equal steps.
+
+    Cutting only the last step (34, 34, ..., 2) gives the gas a sliver step, whose
+    pressure must remove the step's divergence in a fraction of the usual time:
+    the frames of the `tiny` demo then read bed pressure drops down to -156 kPa
+    against its ~4 kPa (docs/coupling.md).
+    """
+    n_left = max(1, n_left)
+    return max(1, math.ceil(n_left / math.ceil(n_left / max(1, n_max))))
 
 
 def _frame_times(case) -> np.ndarray:
@@ -93,8 +107,8 @@ class BlastRun:
             while self.meta["frame"] < len(self.frames):
                 t_frame = self.frames[self.meta["frame"]]
                 n = self.stepper.interval(gas)
-                # land exactly on the frame time (to within one DEM step)
-                n = max(1, min(n, int(round((t_frame - gas.time) / self.stepper.dem.dt))))
+                # land exactly on the frame time (to within one DEM step) in equal steps
+                n = frame_step(n, int(round((t_frame - gas.time) / self.stepper.dem.dt)))
                 gas = self.stepper.advance(particles, gas, n)
                 steps_dem += n
                 self.meta["coupling_steps"] += 1
