@@ -9,6 +9,7 @@ sees ∂ε/∂t and a moving drag field), after a 20 ms blast ramp.
 """
 
 import numpy as np
+import pytest
 
 from tuyere.case import load_case
 from tuyere.gas import GasGrid, GasSolver
@@ -77,3 +78,18 @@ def test_courant_20_follows_a_resolved_breathing_void():
     # (what docs/gas.md states for this transient) 6 % of the pressure drop and 3 % of the flow
     assert np.all(e2 < 0.01)
     assert e20[0] + e2[0] < 0.06 and e20[1] + e2[1] < 0.03
+
+
+def test_settling_bed_pushes_its_gas_out_unless_the_rate_is_dropped():
+    # e falls from 0.60 to 0.59 in 1 ms in a closed box 0.4 m tall: continuity
+    # de/dt + div(e u) = 0 sends 0.01 / 1e-3 x 0.4 m = 4 m/s of superficial gas out at the top
+    for rate, expected in ((True, 4.0), (False, 0.0)):
+        case = load_case("tiny", ["blast.velocity=0", "gas.turbulence='laminar'",
+                                  f"coupling.void_fraction_rate={str(rate).lower()}"])
+        grid = GasGrid.box((0.2, 0.4, 0.04), (5, 10, 1))
+        solver = GasSolver(grid, case)
+        state = solver.step(solver.initial_state(np.full(grid.shape, 0.6)), 1e-3,
+                            void_fraction=np.full(grid.shape, 0.59))
+        outflow = 0.59 * state.u[1][:, -1, :]
+        assert outflow.mean() == pytest.approx(expected, rel=1e-9, abs=1e-9)  # the displaced volume, all of it
+        assert np.allclose(outflow, expected, rtol=1e-3, atol=1e-9)

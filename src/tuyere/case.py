@@ -159,6 +159,8 @@ class Coupling(_Section):
 
     void_fraction: Literal["divided", "centre"] = Field("divided", description="mapping of particle volume to cells")
     void_fraction_min: float = Field(0.3, gt=0, lt=1, description="floor on the gas volume fraction")
+    void_fraction_rate: bool = Field(True, description="keep de/dt in the gas continuity de/dt + div(e u) = 0; "
+                                     "false solves div(e u) = 0 (the gas the particles displace is not conserved)")
     smoothing_length: float = Field(0.0, ge=0, description="diffusion smoothing of the solid fraction, "
                                     "(1 - L^2 lap) phi_s = phi (CFDEMcoupling's constDiffSmoothing); 0 = none, m")
     drag: Literal["gidaspow"] = Field("gidaspow", description="drag law")

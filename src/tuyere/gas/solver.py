@@ -109,7 +109,8 @@ class GasSolver:
         Reads ``gas`` (density, viscosity, turbulence, outlet_pressure,
         step), ``blast`` (velocity, turbulence_intensity, ramp_time),
         ``tuyere.side`` (inlet turbulence length 0.07 side) and
-        ``coupling.void_fraction_min`` (the floor on e).
+        ``coupling.void_fraction_min`` (the floor on e) and
+        ``coupling.void_fraction_rate`` (keep ∂e/∂t in continuity).
     on_diverge : callable(GasState), optional
         Called with the last good state before a diverging step raises
         `SimulationError` (e.g. to write it to disk).
@@ -141,6 +142,7 @@ class GasSolver:
         self.ramp = case.blast.ramp_time
         self.inlet_length = 0.07 * case.tuyere.side
         self.eps_min = case.coupling.void_fraction_min
+        self.void_rate = case.coupling.void_fraction_rate
         self.case_step = g.step
         #: Courant number (interstitial velocity, Σ_a |u_a| dt/h_a per cell) of the
         #: largest step; its time error (first order, ~Courant/20 x 5 % on a void breathing
@@ -388,7 +390,7 @@ class GasSolver:
         # ---- PISO correctors
         u = u_star
         p_it = []
-        dedt = (e_new - e_old) / dt
+        dedt = (e_new - e_old) / dt if self.void_rate else np.zeros(grid.shape)
         for corrector in range(self.N_CORRECTORS):
             uhat, coefs = [], []
             for a in range(3):
