@@ -285,6 +285,8 @@ def test_sweep_on_external_scheduler_and_worker(tiny, tmp_path):
         assert manifest["scheduler"] == f"scheduler {address}"
         assert all(manifest["cases"][n]["status"] == "done" for n in ("v40", "v60", "v80"))
         assert all(manifest["cases"][n]["pid"] != os.getpid() for n in ("v40", "v60", "v80"))  # ran elsewhere
+        # the worker runs 2 tasks at once (--nthreads 2): each takes half the machine's cores
+        assert {manifest["cases"][n]["threads"] for n in ("v40", "v60", "v80")} == {max(1, (os.cpu_count() or 1) // 2)}
         assert sorted(c.split()[0] for c in calls(out) if c != "settle") == ["v40", "v60", "v80"]
         assert rundir.read_json(out / "v80" / "summary.json")["blast_velocity_m_s"] == 80.0
     finally:

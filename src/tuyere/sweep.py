@@ -142,12 +142,15 @@ def case_status(run_dir: Path) -> str:
 
 def _run_case_task(run_one_blob: bytes, case_data: dict, run_dir: str, settled_path: str, resume: bool,
                    threads: int | None = None) -> dict:
-    """What a worker runs for one velocity: ``run_one`` on ``threads`` numba threads, timed; returns its summary."""
+    """What a worker runs for one velocity: ``run_one`` on ``threads`` numba threads, timed; returns its summary.
+
+    ``threads`` None: the worker's share of its machine, cores / the tasks it runs at once.
+    """
     import cloudpickle
     import numba
 
-    if threads:  # numba's thread count is per calling thread, so this holds for a threaded worker too
-        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    # numba's thread count is per calling thread, so this holds for a threaded worker too
+    numba.set_num_threads(min(int(threads or _worker_share()), numba.config.NUMBA_NUM_THREADS))
 
     run_one = cloudpickle.loads(run_one_blob)
     case = case_from_dict(case_data, "sweep case")
@@ -160,6 +163,17 @@ def _run_case_task(run_one_blob: bytes, case_data: dict, run_dir: str, settled_p
         raise TypeError(f"run_one returned {type(summary).__name__}, a summary dict expected")
     return {"summary": dict(summary), "task_wall_time_s": wall, "host": os.uname().nodename, "pid": os.getpid(),
             "threads": numba.get_num_threads()}
+
+
+def _worker_share() -> int:
+    """Cores of this machine over the tasks this Dask worker runs at once (``dask worker --nthreads``)."""
+    from distributed import get_worker
+
+    try:
+        tasks = get_worker().state.nthreads
+    except ValueError:  # not on a worker: a plain call
+        tasks = 1
+    return max(1, (os.cpu_count() or 1) // max(1, tasks))
 
 
 # ---------------------------------------------------------------- the cluster
@@ -198,7 +212,7 @@ class _Cluster:
             from distributed import LocalCluster
 
             processes = scheduler != "threads"
-            if processes and threads is None:
+            if threads is None:
                 # set in the task: a worker process has imported numba (all cores) before a
                 # Nanny's env= would reach it, so 2 workers on 2 cores would run 4 threads
                 self.threads = max(1, (os.cpu_count() or 1) // n_workers)
@@ -307,8 +321,10 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
     n_workers : int, optional
         Workers of the LocalCluster; default one a core, at most one a case.
     threads : int, optional
-        Numba threads per case; default cores / workers on a LocalCluster of
-        processes, and whatever the worker has otherwise. Capped at the
+        Numba threads per case; default cores / workers on the LocalCluster,
+        and on a scheduler's workers their machine's cores / the tasks each
+        worker runs at once (``dask worker --nthreads``; several worker
+        processes on one machine need ``threads`` given). Capped at the
         worker's ``NUMBA_NUM_THREADS``.
     progress : callable, optional
         Called with one dict per event (``event`` = settle-start, settle-done,

@@ -50,8 +50,8 @@ def _printer(quiet: bool):
 @click.option("--connect-timeout", type=float, default=10.0, show_default=True, metavar="SECONDS",
               help="How long to wait for --scheduler to answer.")
 @click.option("--workers", type=int, help="Worker processes of the local cluster (default: one a core, at most one a case).")
-@click.option("--threads", type=int, help="Numba threads per case (default: cores / workers on the local cluster; "
-              "at most the worker's NUMBA_NUM_THREADS).")
+@click.option("--threads", type=int, help="Numba threads per case (default: cores / workers on the local cluster, "
+              "a worker machine's cores / its worker's --nthreads on --scheduler; at most NUMBA_NUM_THREADS).")
 @click.option("--report", "report_dir", type=click.Path(file_okay=False), help="Only (re)build the table, figures and report.html of this sweep folder.")
 @click.option("--cold-model", "cold_run", type=click.Path(file_okay=False), metavar="RUN_DIR",
               help="With --report: a finished cold-model run whose void the report sets beside the experiment's.")
