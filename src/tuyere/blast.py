@@ -11,7 +11,6 @@ atomically), so that a kill at any moment leaves a consistent pair.
 from __future__ import annotations
 
 import math
-
 import time
 from pathlib import Path
 

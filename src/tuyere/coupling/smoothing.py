@@ -26,24 +26,19 @@ import scipy.sparse.linalg as spla
 
 def _neighbour_links(grid):
     """(i, j, weight) of the cell pairs that exchange solid: open faces between open cells."""
-    nx, ny, nz = grid.shape
-    index = np.arange(nx * ny * nz).reshape(grid.shape)
+    index = np.arange(grid.cells).reshape(grid.shape)
     rows, cols, weights = [], [], []
     for axis in range(3):
         n = grid.shape[axis]
         if n == 1:
             continue
-        a = index
-        b = np.roll(index, -1, axis=axis)
-        open_a = ~grid.blocked
-        open_b = np.roll(~grid.blocked, -1, axis=axis)
-        link = open_a & open_b
+        link = ~grid.blocked & np.roll(~grid.blocked, -1, axis=axis)  # cell and its +axis neighbour open
         if not grid.periodic(axis):  # the last cell's roll wraps to the first: no face there
             edge = [slice(None)] * 3
             edge[axis] = n - 1
             link[tuple(edge)] = False
-        rows.append(a[link])
-        cols.append(b[link])
+        rows.append(index[link])
+        cols.append(np.roll(index, -1, axis=axis)[link])
         weights.append(np.full(int(link.sum()), 1.0 / grid.spacing[axis] ** 2))
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
 
