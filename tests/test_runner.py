@@ -9,7 +9,9 @@ import time
 
 import pytest
 
+from tuyere.case import load_case
 from tuyere.cli import main
+from tuyere.io.cache import settled_bed_path
 from tuyere.io.snapshots import list_snapshots
 
 SMALL = ["--set", "particles.count=300", "--set", "settle.max_time=1.5"]
@@ -21,7 +23,8 @@ def tuyere(*args, **kw):
                             stderr=subprocess.PIPE, text=True, **kw)
 
 
-def test_settle_only_writes_the_summary(tmp_path, capsys):
+def test_settle_only_writes_the_summary(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "bed"
     main(["run", "tiny", "--settle-only", "--out", str(out), "--quiet", *SMALL])
     s = json.loads((out / "summary.json").read_text())
@@ -32,6 +35,9 @@ def test_settle_only_writes_the_summary(tmp_path, capsys):
     assert 0.05 < s["bed_height_m"] < 0.2 and 0 < s["solid_fraction_bulk"] < 0.75  # 300 spheres: a thin bed
     assert (out / "settled.h5").is_file() and (out / "settled.png").is_file()
     assert not (out / "checkpoint.h5").exists()
+    # the bed came to rest: a later run of the same case takes it from the cache instead of settling
+    cached = settled_bed_path(load_case("tiny", [o for o in SMALL if o != "--set"]))
+    assert s["settled"] and cached.read_bytes() == (out / "settled.h5").read_bytes()
 
 
 def test_ctrl_c_leaves_a_checkpoint_that_resume_continues(tmp_path):

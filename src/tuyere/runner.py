@@ -153,6 +153,16 @@ def settle_bed(case: Case, run_dir: Path, *, quiet: bool = False, state=None):
     return state, summary
 
 
+def keep_settled_bed(case: Case, run_dir: Path, summary: dict) -> None:
+    """Copy the run's ``settled.h5`` into the case's cache when it came to rest and the cache has none,
+    so that a later blast of the same case takes it instead of settling again."""
+    path = settled_bed_path(case)
+    if summary.get("settled") and not path.is_file():
+        with rundir.atomic_path(path) as tmp:
+            shutil.copyfile(Path(run_dir) / SETTLED, tmp)
+        rundir.log(run_dir, f"settled bed kept in the cache: {path}")
+
+
 def cached_settled_bed(case: Case, *, quiet: bool = False):
     """The settled bed of ``case`` from the cache, settling it (once) if absent.
 
@@ -193,7 +203,8 @@ def settle_one(case: Case, path: str | Path) -> None:
         resume(run_dir, quiet=True)
     else:
         start_run(case, run_dir, mode="settle-only")
-        settle_bed(case, run_dir, quiet=True)
+        _, summary = settle_bed(case, run_dir, quiet=True)
+        keep_settled_bed(case, run_dir, summary)
     produced = run_dir / SETTLED
     if produced != path:
         produced.replace(path)
@@ -215,6 +226,7 @@ def resume(run_dir: str | Path, *, quiet: bool = False) -> dict:
     state = load_state(ckpt) if ckpt.is_file() else None
     rundir.log(run_dir, f"resuming from {'checkpoint at t = %.4f s' % state.time if state else 'the start'}")
     _, summary = settle_bed(case, run_dir, quiet=quiet, state=state)
+    keep_settled_bed(case, run_dir, summary)
     return summary
 
 

@@ -31,7 +31,8 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
 
     Settles the bed (or reuses the cached settled bed of the same particles
     and geometry), blasts for time.end with frames every time.frame_interval,
-    and measures the void. --settle-only stops after settling. --bed blasts
+    and measures the void. --settle-only stops after settling (a bed that
+    came to rest goes into the cache for later runs of the case). --bed blasts
     a bed settled before, e.g. to change the contact or the gas on the same
     packing.
     """
@@ -55,6 +56,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
             click.echo(f"run directory: {run_dir}")
         if settle_only:
             _, summary = runner.settle_bed(c, run_dir, quiet=quiet)
+            runner.keep_settled_bed(c, run_dir, summary)
         else:
             summary = runner.blast_case(c, run_dir, bed, quiet=quiet)
     _report(summary, run_dir, as_json)
