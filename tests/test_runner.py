@@ -130,7 +130,9 @@ def test_blast_from_a_given_bed_with_other_contact(tmp_path, monkeypatch, capsys
     settled = json.loads((bed / "summary.json").read_text())
     assert s["stage"] == "done" and s["settled_bed"] == str(bed / "settled.h5")
     assert s["bed_height_m"] == settled["bed_height_m"] and s["particles"] == settled["particles"]
-    assert not (tmp_path / "cache" / "settled").exists()  # nothing settled
+    # nothing settled for the other contact: the cache holds only the settle-only run's bed
+    kept = list((tmp_path / "cache" / "settled").iterdir())
+    assert len(kept) == 1 and kept[0].read_bytes() == (bed / "settled.h5").read_bytes()
 
 
 @pytest.mark.parametrize("extra, message", [
