@@ -35,7 +35,7 @@ def frame_step(n_max: int, n_left: int) -> int:
     against its ~4 kPa (docs/coupling.md).
     """
     n_left = max(1, n_left)
-    return max(1, math.ceil(n_left / math.ceil(n_left / max(1, n_max))))
+    return math.ceil(n_left / math.ceil(n_left / max(1, n_max)))
 
 
 def _frame_times(case) -> np.ndarray:

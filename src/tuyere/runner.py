@@ -114,6 +114,8 @@ class _Checkpointer:
 def settle_bed(case: Case, run_dir: Path, *, quiet: bool = False, state=None):
     """Pack (or continue ``state``) and settle; writes ``settled.h5``, a picture and the summary.
 
+    A settle-only run's bed that came to rest also goes into the case's cache.
+
     Ctrl-C leaves ``checkpoint.h5`` and raises `Interrupted`.
     """
     from tuyere.particles import bed_statistics, pack, save_state, settle
@@ -150,10 +152,12 @@ def settle_bed(case: Case, run_dir: Path, *, quiet: bool = False, state=None):
     )
     rundir.log(run_dir, f"settled={info['settled']} after {info['settle_sim_time_s']:.3f} s simulated, {wall:.1f} s wall")
     (run_dir / CHECKPOINT).unlink(missing_ok=True)
+    if summary.get("mode") == "settle-only":  # a run's bed, not the cache's own settle
+        _keep_settled_bed(case, run_dir, summary)
     return state, summary
 
 
-def keep_settled_bed(case: Case, run_dir: Path, summary: dict) -> None:
+def _keep_settled_bed(case: Case, run_dir: Path, summary: dict) -> None:
     """Copy the run's ``settled.h5`` into the case's cache when it came to rest and the cache has none,
     so that a later blast of the same case takes it instead of settling again."""
     path = settled_bed_path(case)
@@ -203,8 +207,7 @@ def settle_one(case: Case, path: str | Path) -> None:
         resume(run_dir, quiet=True)
     else:
         start_run(case, run_dir, mode="settle-only")
-        _, summary = settle_bed(case, run_dir, quiet=True)
-        keep_settled_bed(case, run_dir, summary)
+        settle_bed(case, run_dir, quiet=True)
     produced = run_dir / SETTLED
     if produced != path:
         produced.replace(path)
@@ -226,7 +229,6 @@ def resume(run_dir: str | Path, *, quiet: bool = False) -> dict:
     state = load_state(ckpt) if ckpt.is_file() else None
     rundir.log(run_dir, f"resuming from {'checkpoint at t = %.4f s' % state.time if state else 'the start'}")
     _, summary = settle_bed(case, run_dir, quiet=quiet, state=state)
-    keep_settled_bed(case, run_dir, summary)
     return summary
 
 

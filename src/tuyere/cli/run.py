@@ -56,7 +56,6 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
             click.echo(f"run directory: {run_dir}")
         if settle_only:
             _, summary = runner.settle_bed(c, run_dir, quiet=quiet)
-            runner.keep_settled_bed(c, run_dir, summary)
         else:
             summary = runner.blast_case(c, run_dir, bed, quiet=quiet)
     _report(summary, run_dir, as_json)

@@ -75,8 +75,10 @@ class CoupledStepper:
     def void_fraction(self, particles) -> np.ndarray:
         """Gas volume fraction per cell of the particles, floored at coupling.void_fraction_min."""
         cmap = map_particles(particles.position, particles.radius, self.cells, method=self.method)
-        return void_fraction(cmap, _volume(particles.radius), self.grid.cell_volume, floor=self.eps_min,
-                             smoothing=self.smoothing)
+        return self._void_fraction(cmap, _volume(particles.radius))
+
+    def _void_fraction(self, cmap, volume):
+        return void_fraction(cmap, volume, self.grid.cell_volume, floor=self.eps_min, smoothing=self.smoothing)
 
     def initial_gas(self, particles):
         """Gas at rest in the bed of ``particles``."""
@@ -99,7 +101,7 @@ class CoupledStepper:
         pos, rad, v = particles.position, particles.radius, particles.velocity.copy()
         cmap = map_particles(pos, rad, self.cells, method=self.method)
         vol = _volume(rad)
-        eps = void_fraction(cmap, vol, self.grid.cell_volume, floor=self.eps_min, smoothing=self.smoothing)
+        eps = self._void_fraction(cmap, vol)
         maps = face_maps(pos, rad, self.grid, method=self.method)
         eps_i = cmap.interpolate(eps)
         slip = np.linalg.norm(gas_velocity_at_particles(maps, gas_state.u) - v, axis=1)
