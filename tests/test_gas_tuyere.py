@@ -189,3 +189,33 @@ def test_run_with_a_grid_that_misses_the_opening_stops_before_settling(tmp_path,
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("error: gas.cells: ") and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("name", ["tiny", "paper-slot", "cold-model"])
+def test_gas_tip_within_half_a_cell_of_the_dem_tube(name):
+    """The gas inlet is the grid's nearest rendering of the DEM tube's tip: its
+    face lies within half a cell of ``tuyere.protrusion``, its centre within
+    half a cell of the axis (in y and z), and its area is the tube's to
+    INLET_WIDTH_TOLERANCE in each direction. (On paper-slot's 44 mm cells the
+    tip sits 8.5 mm ahead of the tube and 11 mm below it, 0.2-0.25 of a cell;
+    docs/gas.md, "The tuyere's tip on the grid".)"""
+    from tuyere.case import preset_names
+    from tuyere.gas.grid import INLET_WIDTH_TOLERANCE
+
+    assert name in preset_names()
+    case = load_case(name)
+    grid = GasGrid.from_case(case)
+    h = np.asarray(grid.spacing)
+    faces = np.argwhere(grid.inlet)
+    x_tip = faces[0, 0] * h[0]
+    y_mid = (faces[:, 1].mean() + 0.5) * h[1]
+    z_mid = (faces[:, 2].mean() + 0.5) * h[2]
+    t = case.tuyere
+    assert (faces[:, 0] == faces[0, 0]).all()
+    assert abs(x_tip - t.protrusion) <= 0.5 * h[0]
+    assert abs(y_mid - t.axis_height) <= 0.5 * h[1]
+    assert abs(z_mid - 0.5 * case.domain.thickness) <= 0.5 * h[2]
+    width_y = len(set(faces[:, 1])) * h[1]
+    width_z = len(set(faces[:, 2])) * h[2]
+    assert abs(width_y / t.side - 1) <= INLET_WIDTH_TOLERANCE
+    assert abs(width_z / t.side - 1) <= INLET_WIDTH_TOLERANCE

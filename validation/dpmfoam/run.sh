@@ -13,6 +13,8 @@
 #   VELOCITY [56.6]   inlet superficial velocity, m/s (Table A2's 16 m3/h)
 #   COUNT [6000]      spheres;  PROTRUSION [0] tube depth, mm (0: flush inlet)
 #   CELL [4.4]        gas cell size, mm (8.86: 11 x 23 x 3 cells, the inlet one face)
+#   RESOLUTION [12]   collisionResolutionSteps: substeps per Hertz contact time
+#                     at the fastest sphere's speed (pair and wall models)
 #   STAGES ["mesh settle blast convert"]  which stages to run (a RUN_DIR
 #                     that exists is reused: e.g. STAGES="blast convert")
 #   PYTHON [python3]  a Python with numpy (and h5py + tuyere for "convert")
@@ -27,6 +29,7 @@ VELOCITY=${VELOCITY:-56.6}
 COUNT=${COUNT:-6000}
 PROTRUSION=${PROTRUSION:-0}
 CELL=${CELL:-4.4}
+RESOLUTION=${RESOLUTION:-12}
 STAGES=${STAGES:-mesh settle blast convert}
 PYTHON=${PYTHON:-python3}
 NICE=${NICE:-19}
@@ -52,6 +55,7 @@ if has mesh; then
         "$PYTHON" "$here/make_positions.py" --count "$COUNT" --protrusion "$PROTRUSION" \
             --out "$run/constant/kinematicCloudPositions" | tee -a "$run/log.run"
     fi
+    sed -i "s/collisionResolutionSteps [0-9]*;/collisionResolutionSteps $RESOLUTION;/" "$run/constant/kinematicCloudProperties"
     (cd "$run" && blockMesh > log.blockMesh 2>&1 && checkMesh > log.checkMesh 2>&1)
     grep -q "Mesh OK" "$run/log.checkMesh" || { echo "checkMesh failed: $run/log.checkMesh" >&2; exit 1; }
     log "mesh: $(grep -m1 'cells:' "$run/log.checkMesh" | xargs)"
