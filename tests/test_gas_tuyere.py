@@ -219,3 +219,28 @@ def test_gas_tip_within_half_a_cell_of_the_dem_tube(name):
     width_z = len(set(faces[:, 2])) * h[2]
     assert abs(width_y / t.side - 1) <= INLET_WIDTH_TOLERANCE
     assert abs(width_z / t.side - 1) <= INLET_WIDTH_TOLERANCE
+
+
+def test_pore_limit_caps_the_eddy_viscosity_in_the_bed_only():
+    """``gas.eddy_viscosity_limit = "pore"``: in the bed (ε = 0.4) ν_t never
+    exceeds C_μ^¼ √k ℓ_p with ℓ_p = (2/3) ε/(1-ε) d, the pores' hydraulic
+    diameter, and it is smaller there than standard k–ε's; above the bed
+    (ε = 1) the cap is infinite and the two models share the same law. The
+    frozen bed's spheres are taken 5 mm across (tiny's are 20 mm) so that the
+    cap binds in the jet's first steps (the DEM step is not used: force=True)."""
+    from tuyere.gas.solver import C_MU
+
+    height, d = 0.45, 0.005
+    out = {}
+    for limit in ("none", "pore"):
+        case = load_case("tiny", [f"gas.eddy_viscosity_limit={limit}", f"particles.diameter={d}",
+                                  f"particles.diameter_min={d}", f"particles.diameter_max={d}"], force=True)
+        grid, solver, state, _ = run_jet(case, height, steps=60)
+        assert np.isfinite(state.nu_t).all()
+        bed = (grid.centres()[1] < height)[None, :, None] & ~grid.blocked
+        out[limit] = (state, bed)
+    state, bed = out["pore"]
+    cap = C_MU**0.25 * np.sqrt(state.k) * (2 / 3) * 0.4 / 0.6 * d
+    assert (state.nu_t[bed] <= cap[bed] * (1 + 1e-12)).all()
+    free, _ = out["none"]
+    assert np.median(state.nu_t[bed]) < np.median(free.nu_t[bed])

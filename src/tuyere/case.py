@@ -144,6 +144,9 @@ class Gas(_Section):
     viscosity: float = Field(1.88e-5, gt=0, description="mu_g, Pa s")
     cells: tuple[int, int, int] = Field((59, 135, 4), description="cells in x, y, z (z = 1 is the 2D option)")
     turbulence: Literal["k-epsilon", "laminar"] = Field("k-epsilon", description="turbulence model")
+    eddy_viscosity_limit: Literal["none", "pore"] = Field(
+        "none", description="cap on k-epsilon's nu_t: none (the paper's standard k-epsilon) or \"pore\" (the "
+        "turbulence length capped at the pores' hydraulic diameter (2/3) e/(1-e) d; docs/gas.md)")
     outlet_pressure: float = Field(0.0, description="gauge pressure at the top outlet, Pa")
     step: float = Field(0.0, ge=0, description="gas time step, s (a whole number of DEM steps); 0 = the largest stable step")
     courant: float = Field(4.0, gt=0, le=50, description="Courant number of the largest stable step (implicit scheme)")

@@ -104,6 +104,29 @@ class StepReport:
     continuity_residual: float  # max |V ∂e/∂t + Σ A e_f u_f| over the cells / (Σ inlet or total |flux|)
 
 
+def pore_limited_eddy_viscosity(nu_t, k, void_fraction, diameter):
+    """ν_t capped by the pores' length scale: min(ν_t, C_μ^¼ √k ℓ_p), m²/s.
+
+    In k–ε, ν_t = C_μ k²/ε_t = C_μ^¼ √k ℓ with the turbulence length
+    ℓ = C_μ^¾ k^{3/2}/ε_t. Inside a packed bed the eddies cannot outgrow the
+    pores, so ℓ is capped at the pores' hydraulic diameter
+    ℓ_p = (2/3) ε/(1 − ε) d (Kozeny–Carman; Carman, Trans. IChemE 15 (1937)
+    150), a cap that vanishes in free gas (ε → 1). This is the "ν_t limited by
+    the pore scale" practice for volume-averaged turbulence in packed beds (cf.
+    Nakayama & Kuwahara, J. Fluids Eng. 121 (1999) 427, whose macroscopic k–ε
+    has pore-scale k and ε in the bed).
+
+    >>> round(float(pore_limited_eddy_viscosity(0.38, 36.0, 0.4, 0.04)), 4)
+    0.0584
+    >>> float(pore_limited_eddy_viscosity(0.38, 36.0, 1.0, 0.04))
+    0.38
+    """
+    e = np.asarray(void_fraction, dtype=float)
+    with np.errstate(divide="ignore"):
+        pore = np.where(e < 1.0, (2.0 / 3.0) * e / (1.0 - e) * diameter, np.inf)
+    return np.minimum(nu_t, C_MU**0.25 * np.sqrt(k) * pore)
+
+
 class GasSolver:
     """Steps a `GasState` on a `GasGrid` with the parameters of a case.
 
@@ -141,6 +164,9 @@ class GasSolver:
         self.rho = g.density
         self.nu = g.viscosity / g.density
         self.turbulent = g.turbulence == "k-epsilon"
+        #: the pore-scale cap on the eddy viscosity (``gas.eddy_viscosity_limit = "pore"``):
+        #: the mean particle diameter, m; None without it
+        self.pore_diameter = case.particles.diameter if g.eddy_viscosity_limit == "pore" else None
         self.p_out = g.outlet_pressure
         self.blast = case.blast.velocity
         self.intensity = case.blast.turbulence_intensity
@@ -594,6 +620,8 @@ class GasSolver:
                          e_new * eps_t / k_old, e_new * G, np.zeros(grid.shape, bool), epsw, dt, "k", state)
         k = np.maximum(k, K_MIN)
         nu_t = C_MU * k * k / eps_t
+        if self.pore_diameter is not None:
+            nu_t = pore_limited_eddy_viscosity(nu_t, k, e_new, self.pore_diameter)
         nu_t[grid.blocked] = 0.0
         return k, eps_t, nu_t
 
