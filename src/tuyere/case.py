@@ -17,10 +17,11 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from tuyere.coupling.drag import DRAG_LAWS
 from tuyere.errors import CaseError
+from tuyere.schedule import Plateau, plateaus
 
 #: DEM steps above this fraction of the Rayleigh step are refused unless forced.
 MAX_RAYLEIGH_FRACTION = 0.3
@@ -159,12 +160,39 @@ class Gas(_Section):
 
 
 class Blast(_Section):
-    """The gas blast leaving the tuyere tip."""
+    """The gas blast leaving the tuyere tip: one velocity, or a schedule of plateaus (`tuyere.schedule`)."""
 
-    velocity: float = Field(232.0, ge=0, le=MAX_BLAST_VELOCITY, description="gas velocity at the tuyere tip, m/s")
+    velocity: float = Field(232.0, ge=0, le=MAX_BLAST_VELOCITY, description="gas velocity at the tuyere tip, m/s "
+                            "(the one-plateau shorthand of schedule = [[velocity, time.end]]; with a schedule, "
+                            "set to its first plateau's velocity)")
+    schedule: list[tuple[float, float]] | None = Field(
+        None, min_length=1, description="plateaus [velocity m/s, duration s] blown one after another from the "
+        "settled bed; time.end is the sum of the durations")
+    ramp_s: float = Field(0.01, ge=0, description="linear ramp from one plateau of the schedule to the next, s "
+                          "(a few gas steps; the first plateau's ramp from 0 is ramp_time)")
     sweep: list[float] = Field(default_factory=lambda: [168.0, 184.0, 200.0, 216.0, 232.0], description="velocities of `tuyere sweep`, m/s")
     turbulence_intensity: float = Field(0.05, ge=0, description="inlet k = 1.5 (I U)^2")
-    ramp_time: float = Field(0.0, ge=0, description="linear ramp of the inlet velocity from 0, s")
+    ramp_time: float = Field(0.0, ge=0, description="linear ramp of the inlet velocity from 0 at the blast's start, s")
+
+    @field_validator("schedule", mode="before")
+    @classmethod
+    def _plateaus(cls, value):
+        """Pairs [velocity, duration]: finite velocities in [0, MAX_BLAST_VELOCITY] m/s, positive durations."""
+        if value is None:
+            return value
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ValueError("a list of plateaus [velocity m/s, duration s] expected, e.g. [[40, 0.5], [70, 0.5]]")
+        for i, item in enumerate(value, start=1):
+            if (not isinstance(item, (list, tuple)) or len(item) != 2
+                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in item)):
+                raise ValueError(f"plateau {i} ({item!r}): a pair [velocity m/s, duration s] expected")
+            velocity, duration = (float(x) for x in item)
+            if not (math.isfinite(velocity) and 0 <= velocity <= MAX_BLAST_VELOCITY):
+                raise ValueError(f"plateau {i} [{velocity:g}, {duration:g}]: a finite velocity in "
+                                 f"[0, {MAX_BLAST_VELOCITY:g}] m/s expected")
+            if not (math.isfinite(duration) and duration > 0):
+                raise ValueError(f"plateau {i} [{velocity:g}, {duration:g}]: a positive finite duration (s) expected")
+        return value
 
 
 class Coupling(_Section):
@@ -216,6 +244,8 @@ class Morphology(_Section):
         "projection", description="rendered camera: every layer seen from +z, or the front-wall slab only")
     slab: float | None = Field(None, gt=0, description="front camera: spheres with centre 0 <= z <= slab, m "
                                "(default one largest diameter)")
+    plateau_window: float = Field(0.5, gt=0, le=1, description="with blast.schedule: the last part of each "
+                                  "plateau its void is measured over, a fraction of its duration (0.5: its second half)")
 
 
 class Case(_Section):
@@ -236,6 +266,37 @@ class Case(_Section):
     coupling: Coupling = Field(default_factory=Coupling)
     time: Time = Field(default_factory=Time)
     morphology: Morphology = Field(default_factory=Morphology)
+
+    @model_validator(mode="after")
+    def _schedule(self):
+        """A schedule sets time.end (the sum of its durations), blast.velocity (its first plateau's) and,
+        unless given, morphology.window (its last plateau's measurement window); each plateau's ramp
+        must end before its window starts, and each window must hold a frame."""
+        b = self.blast
+        if b.schedule is None:
+            return self
+        total = math.fsum(d for _, d in b.schedule)
+        if "end" not in self.time.model_fields_set:
+            self.time.end = total
+        elif not math.isclose(self.time.end, total, rel_tol=1e-9, abs_tol=1e-12):
+            raise ValueError(f"time.end: {self.time.end:g} s, but the blast.schedule plateaus last {total:g} s in "
+                             f"all; a scheduled run ends with its last plateau: set time.end = {total:g} or leave it out")
+        b.velocity = b.schedule[0][0]
+        ps = self.plateaus()
+        if "window" not in self.morphology.model_fields_set:
+            self.morphology.window = ps[-1].window
+        dt = self.time.frame_interval
+        for i, p in enumerate(ps, start=1):
+            key, ramp = ("blast.ramp_time", b.ramp_time) if i == 1 else ("blast.ramp_s", b.ramp_s)
+            w0, w1 = p.window
+            if p.start + ramp > w0 + 1e-9 * max(1.0, w0):
+                raise ValueError(f"{key}: the {ramp:g} s ramp into plateau {i} ({p.start:g}-{p.end:g} s) reaches into "
+                                 f"its measurement window {w0:g}-{w1:g} s (morphology.plateau_window = "
+                                 f"{self.morphology.plateau_window:g}); a shorter ramp or a longer plateau expected")
+            if math.floor(w1 / dt + 1e-9) < math.ceil(w0 / dt - 1e-9):
+                raise ValueError(f"morphology.plateau_window: plateau {i}'s window {w0:g}-{w1:g} s holds no frame "
+                                 f"(time.frame_interval = {dt:g} s); a longer plateau or window expected")
+        return self
 
     @model_validator(mode="after")
     def _geometry(self):
@@ -306,11 +367,25 @@ class Case(_Section):
         p = self.particles
         return rayleigh_time_step(p.radius_min, p.density, p.shear_modulus, p.poisson_ratio)
 
+    def plateaus(self) -> list[Plateau]:
+        """The blast's plateaus (`tuyere.schedule.plateaus`): blast.schedule's, or the one
+        [blast.velocity, time.end] of a plain run."""
+        schedule = self.blast.schedule or [(self.blast.velocity, self.time.end)]
+        return plateaus(schedule, window_fraction=self.morphology.plateau_window)
+
     def for_velocity(self, velocity: float) -> Case:
-        """This case with ``blast.velocity = velocity`` (validated again)."""
+        """This case blown at one ``velocity`` (m/s) for time.end, without a schedule (validated again)."""
         data = self.model_dump(mode="json")
-        data["blast"]["velocity"] = float(velocity)
+        data["blast"].update(velocity=float(velocity), schedule=None)
         return case_from_dict(data, f"{self.name} at {velocity:g} m/s")
+
+    def for_schedule(self, schedule) -> Case:
+        """This case blown with ``schedule`` (plateaus [velocity m/s, duration s]): time.end and
+        morphology.window become the schedule's (`_schedule`); validated again."""
+        data = self.model_dump(mode="json")
+        data["blast"]["schedule"] = [[float(v), float(d)] for v, d in schedule]
+        del data["time"]["end"], data["morphology"]["window"]
+        return case_from_dict(data, f"{self.name} with blast.schedule")
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.model_dump(mode="json", exclude_none=True))
@@ -435,6 +510,11 @@ def check_case(case: Case, *, force: bool = False) -> list[str]:
             if not force:
                 raise CaseError(msg + " (--force to run anyway)")
             warnings.append(msg)
+    if case.blast.schedule is not None:
+        (w0, w1), eps = case.morphology.window, 1e-9 * max(1.0, case.time.end)
+        if not any(p.start - eps <= w0 and w1 <= p.end + eps for p in case.plateaus()):
+            warnings.append(f"morphology.window: {w0:g}-{w1:g} s spans a change of the blast (blast.schedule): the "
+                            "run's void over it mixes plateaus; each plateau's own is in summary.json's plateaus")
     return warnings
 
 

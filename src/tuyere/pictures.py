@@ -13,6 +13,7 @@ from matplotlib.collections import EllipseCollection
 from matplotlib.patches import Rectangle
 
 from tuyere.io.rundir import atomic_path
+from tuyere.schedule import label
 
 
 def _save(fig, path) -> Path:
@@ -67,5 +68,5 @@ def frame_strip(path: str | Path, run_dir: str | Path, case, *, n: int = 6) -> P
         ax.set_title(f"t = {snap['time']:.2f} s", fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle(f"{case.name}: {case.blast.velocity:g} m/s blast", fontsize=9)
+    fig.suptitle(f"{case.name}: {label(case.plateaus())} blast", fontsize=9)
     return _save(fig, path)

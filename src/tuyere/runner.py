@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import shutil
 import signal
+import statistics
 import threading
 import time
 import warnings
@@ -27,6 +28,7 @@ from tuyere.io.rundir import SETTLE_CHECKPOINT, SETTLED, RunDir, WriteError
 from tuyere.io.cache import settled_bed_path
 from tuyere.pictures import bed_picture, frame_strip
 from tuyere.progress import SimProgress
+from tuyere.schedule import label
 
 #: wall seconds between checkpoints written during settling
 CHECKPOINT_WALL_INTERVAL = 20.0
@@ -349,7 +351,7 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
             settled_path = fallback / SETTLED if (fallback / SETTLED).is_file() else settled_bed_path(case)
         rundir.update_summary(run_dir, settled_bed=str(settled_path), **bed_statistics(particles, case))
     rundir.update_summary(run_dir, stage="blasting")
-    rundir.log(run_dir, f"blast at {case.blast.velocity:g} m/s from t = {gas.time if gas else 0.0:.4f} s")
+    rundir.log(run_dir, f"blast at {label(case.plateaus())} from t = {gas.time if gas else 0.0:.4f} s")
     try:
         with interrupt_flag() as flag:
             fields = blast.run(particles, gas, quiet=quiet, flag=flag)
@@ -367,6 +369,8 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
     rundir.log(run_dir, f"blast done: {fields['simulated_s']:.3f} s simulated in {fields['blast_wall_time_s']:.1f} s")
     strip = frame_strip(run_dir / "frames.png", run_dir, case)
     morph_run(run_dir)
+    if case.blast.schedule is not None:
+        morph_plateaus(run_dir)
     summary = RunDir(run_dir).summary()
     pictures = [str(strip)] + summary.get("morphology_figures", [])
     return rundir.update_summary(run_dir, stage="done", pictures=pictures,
@@ -485,10 +489,46 @@ def morph_run(run_dir, *, out_dir=None, figures: bool = True, **kwargs):
     """`analyse_run`, write its files to ``out_dir`` (default RUN_DIR/morphology) and
     merge `summary_fields` into the run's ``summary.json``; returns (result, out_dir)."""
     res = analyse_run(run_dir, **kwargs)
-    out = Path(out_dir) if out_dir else Path(run_dir) / "morphology"
+    out = Path(out_dir) if out_dir else RunDir(run_dir).morphology_dir
     written = res.write(out, figures=figures)
     rundir.update_summary(run_dir, **summary_fields(res, written))
     return res, out
+
+
+def morph_plateaus(run_dir, *, figures: bool = True, **kwargs) -> list[dict]:
+    """The void of each plateau of a scheduled run (`Case.plateaus`) over its window, its files in
+    ``RUN/morphology/plateau-NN/``; merges the entries (`plateau_fields`), in order, into summary.json
+    as ``plateaus`` and returns them. ``kwargs``: those of `analyse_run` but the window."""
+    run = RunDir(run_dir)
+    drops = run.summary().get("bed_pressure_drop_pa", [])
+    entries = []
+    for number, plateau in enumerate(run.case().plateaus(), start=1):
+        res = analyse_run(run_dir, window=plateau.window, **kwargs)
+        written = res.write(run.plateau_morphology_dir(number), figures=figures)
+        entries.append(plateau_fields(plateau, res, written, drops))
+    run.update(plateaus=entries)
+    return entries
+
+
+def plateau_fields(plateau, res, written=(), pressure_drop=()) -> dict:
+    """One entry of summary.json's ``plateaus``: the plateau (`tuyere.schedule.Plateau`), its void over its
+    window (`summary_fields`: P > 50 % and the best level, ``void_depth_mm``, ``void_height_mm`` and
+    ``void_area_mm2`` the best level's, and their ``*_ci95`` intervals where the morphology gives them) and the median bed
+    pressure drop over the window, Pa, of ``pressure_drop`` (the run's [t s, dp Pa] per frame)."""
+    f = summary_fields(res, written)
+    t0, t1 = plateau.window
+    eps = 1e-9 * max(1.0, abs(t1))
+    drops = [dp for t, dp in pressure_drop if t0 - eps <= t <= t1 + eps]
+    p50 = res.levels.get("50")
+    entry = {"velocity_m_s": plateau.velocity, "direction": plateau.direction, "start_s": plateau.start,
+             "end_s": plateau.end, "window_s": [t0, t1], "void_frames": f["void_frames"],
+             "void_depth_mm_p50": f.get("void_depth_mm_p50"), "void_height_mm_p50": f.get("void_height_mm_p50"),
+             "void_area_mm2_p50": None if p50 is None else _finite(p50.size.area_mm2),
+             "best_level": f["best_level"], "void_depth_mm": f["void_depth_mm"], "void_height_mm": f["void_height_mm"],
+             "void_area_mm2": f["void_area_mm2"], "bed_pressure_drop_median_pa": float(statistics.median(drops)) if drops else None}
+    entry.update({k: v for k, v in f.items() if k.endswith("_ci95")})
+    entry.update(void_warnings=f["void_warnings"], morphology_figures=f["morphology_figures"])
+    return entry
 
 
 def _finite(x):

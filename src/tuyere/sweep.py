@@ -12,6 +12,10 @@ coupled solver; the command line injects ``tuyere.runner.blast_case`` and
 ``tuyere.runner.settle_one`` (or, while that is absent, an adapter over
 ``tuyere.runner.start_run``/``settle_bed``/``resume``).
 
+With ``hysteresis`` the sweep is one run instead, of the up-and-down schedule
+over the velocities (`hysteresis_schedule`), in ``hysteresis/``; its table has
+one row a plateau (`tuyere.report`).
+
 Resume: a re-run with the same arguments skips the cases whose
 ``summary.json`` says ``stage = "done"``, calls ``run_one(..., resume=True)``
 for those with a checkpoint (``checkpoint.h5`` or
@@ -88,13 +92,31 @@ def check_velocities(velocities) -> list[float]:
     return out
 
 
-def case_key(case: Case) -> str:
-    """What must agree for two sweeps to share one sweep directory (the settled bed and the blast set-up)."""
+def case_key(case: Case, *, hysteresis: bool = False) -> str:
+    """What must agree for two sweeps to share one sweep directory (the settled bed and the blast set-up).
+
+    A plain sweep's runs read no schedule keys (blast.ramp_s, morphology.plateau_window): they are left out.
+    """
     data = case.model_dump(mode="json")
-    data["blast"].pop("velocity", None)
-    data["blast"].pop("sweep", None)
+    for key in ("velocity", "sweep", "schedule") + (() if hysteresis else ("ramp_s",)):
+        data["blast"].pop(key, None)
+    if not hysteresis:
+        data["morphology"].pop("plateau_window", None)
     data.pop("description", None)
     return rundir.case_hash(data)
+
+
+def hysteresis_schedule(velocities, duration: float) -> list[list[float]]:
+    """The up-and-down protocol: up through ``velocities`` (m/s, sorted), then back down, the top once;
+    each plateau ``duration`` s. Raises `CaseError` for fewer than two velocities.
+
+    >>> hysteresis_schedule([55, 40, 70], 0.5)
+    [[40.0, 0.5], [55.0, 0.5], [70.0, 0.5], [55.0, 0.5], [40.0, 0.5]]
+    """
+    up = sorted(check_velocities(velocities))
+    if len(up) < 2:
+        raise CaseError(f"--hysteresis: at least two velocities expected to go up and down, got {up}")
+    return [[v, float(duration)] for v in up + up[-2::-1]]
 
 
 # ---------------------------------------------------------------- per-case status
@@ -249,7 +271,7 @@ def _emit(progress, **event):
         progress(event)
 
 
-def _load_manifest(out_dir: Path, case: Case) -> dict:
+def _load_manifest(out_dir: Path, case: Case, hysteresis: bool) -> dict:
     path = SweepDir(out_dir).manifest_file
     if not path.is_file():
         return {}
@@ -257,7 +279,10 @@ def _load_manifest(out_dir: Path, case: Case) -> dict:
         manifest = rundir.read_json(path)
     except CaseError:
         raise CaseError(f"{path}: unreadable sweep manifest (remove it to start the sweep afresh)") from None
-    if manifest.get("case_key") not in (None, case_key(case)):
+    if bool(manifest.get("hysteresis")) != hysteresis:
+        held, asked = ("a hysteresis sweep", "a plain one") if not hysteresis else ("a plain sweep", "--hysteresis")
+        raise CaseError(f"--out {out_dir}: holds {held}; use another folder for {asked}")
+    if manifest.get("case_key") not in (None, case_key(case, hysteresis=hysteresis)):
         raise CaseError(f"--out {out_dir}: holds a sweep of another case set-up ({manifest.get('case')}); "
                         f"use another folder")
     return manifest
@@ -265,16 +290,19 @@ def _load_manifest(out_dir: Path, case: Case) -> dict:
 
 def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one: Callable,
               scheduler=None, n_workers: int | None = None, threads: int | None = None,
-              progress: Callable | None = None, report: bool = True,
+              progress: Callable | None = None, report: bool = True, hysteresis: bool = False,
               connect_timeout: float = CONNECT_TIMEOUT_S) -> SweepResult:
     """Settle ``case``'s bed once and run one case per velocity from it, as Dask tasks.
 
     Parameters
     ----------
     case : Case
-        The base case; each task gets a copy with ``blast.velocity`` set.
+        The base case, without a blast.schedule; each task gets a copy with ``blast.velocity`` set.
     velocities : sequence of float
         Blast velocities at the tuyere tip, m/s (positive; duplicates dropped).
+    hysteresis : bool
+        One run instead, into ``hysteresis/``: the up-and-down schedule over the velocities
+        (`hysteresis_schedule`), each plateau time.end long.
     out_dir : path
         The sweep directory (created; re-use it to resume).
     run_one : callable
@@ -315,6 +343,14 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
         Bad velocities, an out folder that holds another sweep, an unreachable scheduler.
     """
     velocities = check_velocities(velocities)
+    if case.blast.schedule is not None:
+        raise CaseError("blast.schedule: a sweep makes its own blasts (one a velocity, or the up-and-down schedule "
+                        "of --hysteresis); a case without a schedule expected")
+    if hysteresis:
+        runs = [(SweepDir.HYSTERESIS, None,
+                 case.for_schedule(hysteresis_schedule(velocities, case.time.end)))]
+    else:
+        runs = [(SweepDir.case_dir_name(v), v, case.for_velocity(v)) for v in velocities]
     from tuyere.gas import GasGrid
 
     GasGrid.from_case(case)  # a grid that misses the tuyere fails before the settle
@@ -333,30 +369,31 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
                         "an empty or new folder expected (nothing in it was touched)")
     out_dir.mkdir(parents=True, exist_ok=True)
     with rundir.lock(out_dir):  # a second sweep of this folder is refused, naming this one
-        manifest = _load_manifest(out_dir, case)
+        manifest = _load_manifest(out_dir, case, hysteresis)
         wall0 = time.perf_counter()
 
-        manifest.update(case=case.name, case_key=case_key(case), updated=_now())
+        manifest.update(case=case.name, case_key=case_key(case, hysteresis=hysteresis), updated=_now())
+        if hysteresis:
+            manifest["hysteresis"] = True
         manifest.setdefault("started", _now())
         cases = manifest.setdefault("cases", {})
-        for v in velocities:
-            name = SweepDir.case_dir_name(v)
-            cases.setdefault(name, {"velocity_m_s": v, "run_dir": name, "status": "pending", "attempts": 0})
+        for name, v, run_case in runs:
+            entry = {"velocity_m_s": v} if v is not None else {"schedule": run_case.blast.schedule}
+            cases.setdefault(name, {**entry, "run_dir": name, "status": "pending", "attempts": 0})
         rundir.write_text_atomic(sweep.case_file, case.to_toml())
         sweep.write_manifest(manifest)
 
         # 1. which cases to run, and how
         todo = []
-        for v in velocities:
-            name = SweepDir.case_dir_name(v)
+        for name, v, run_case in runs:
             run_dir = out_dir / name
             status = RunDir(run_dir).status()
             if status == "done":
                 cases[name]["status"] = "done"
                 cases[name]["summary"] = RunDir(run_dir).summary()
-                _emit(progress, event="case-skip", velocity=v, run_dir=str(run_dir))
+                _emit(progress, event="case-skip", velocity=v, run=name, run_dir=str(run_dir))
                 continue
-            todo.append((v, name, run_dir, status))
+            todo.append((v, name, run_dir, status, run_case))
         SweepDir(out_dir).write_manifest(manifest)
 
         result = SweepResult(out_dir=out_dir)
@@ -373,13 +410,13 @@ def run_sweep(case: Case, velocities, out_dir, *, run_one: Callable, settle_one:
                 # 2. the settled bed, once
                 result.settle_wall_time_s = _settle(case, settled_path, settle_one, manifest, out_dir, progress)
                 jobs = []
-                for v, name, run_dir, status in todo:
+                for v, name, run_dir, status, run_case in todo:
                     if status == "stale":
                         # files but no checkpoint: nothing to continue from; start afresh
                         shutil.rmtree(run_dir)
-                    jobs.append((v, name, run_dir, status == "resume"))
+                    jobs.append((v, name, run_dir, status == "resume", run_case))
                 # 3. the cases, as Dask tasks
-                _run_tasks(cluster, blob, case, jobs, settled_path, manifest, out_dir, progress, cluster.threads)
+                _run_tasks(cluster, blob, jobs, settled_path, manifest, out_dir, progress, cluster.threads)
             finally:
                 cluster.close()
 
@@ -416,22 +453,22 @@ def _settle(case: Case, settled_path: Path, settle_one: Callable, manifest: dict
     return wall
 
 
-def _run_tasks(cluster: _Cluster, blob: bytes, case: Case, todo, settled_path: Path, manifest: dict,
+def _run_tasks(cluster: _Cluster, blob: bytes, todo, settled_path: Path, manifest: dict,
                out_dir: Path, progress, threads: int | None) -> None:
     from distributed import as_completed
 
     client = cluster.client
     cases = manifest["cases"]
     futures = {}
-    for v, name, run_dir, resume in todo:
-        data = case.for_velocity(v).model_dump(mode="json")
+    for v, name, run_dir, resume, run_case in todo:
+        data = run_case.model_dump(mode="json")
         fut = client.submit(_run_case_task, blob, data, str(run_dir), str(settled_path), resume, threads,
                             key=f"tuyere-case-{name}-{time.time_ns()}", pure=False)
         futures[fut] = (v, name, run_dir, resume)
         cases[name].update(status="running", resume=resume, submitted=_now(),
                            attempts=cases[name].get("attempts", 0) + 1)
         cases[name].pop("error", None)
-        _emit(progress, event="case-start", velocity=v, run_dir=str(run_dir), resume=resume)
+        _emit(progress, event="case-start", velocity=v, run=name, run_dir=str(run_dir), resume=resume)
     SweepDir(out_dir).write_manifest(manifest)
     for fut in as_completed(list(futures)):
         v, name, run_dir, resume = futures[fut]
@@ -443,13 +480,13 @@ def _run_tasks(cluster: _Cluster, blob: bytes, case: Case, todo, settled_path: P
             entry.update(status="failed", error=msg.strip().splitlines()[0] if msg.strip() else type(err).__name__,
                          finished=_now())
             entry["traceback_tail"] = "".join(traceback.format_exception(err))[-2000:]
-            _emit(progress, event="case-failed", velocity=v, run_dir=str(run_dir), error=entry["error"])
+            _emit(progress, event="case-failed", velocity=v, run=name, run_dir=str(run_dir), error=entry["error"])
         else:
             summary = out["summary"]
             done = summary.get("stage", "done") == "done" or RunDir(run_dir).status() == "done"
             entry.update(status="done" if done else "incomplete", summary=summary,
                          task_wall_time_s=out["task_wall_time_s"], host=out["host"], pid=out["pid"],
                          threads=out["threads"], finished=_now())
-            _emit(progress, event="case-done", velocity=v, run_dir=str(run_dir), summary=summary,
+            _emit(progress, event="case-done", velocity=v, run=name, run_dir=str(run_dir), summary=summary,
                   wall_time_s=out["task_wall_time_s"])
         SweepDir(out_dir).write_manifest(manifest)

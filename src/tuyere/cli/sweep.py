@@ -20,7 +20,7 @@ def _printer(quiet: bool):
     def show(ev: dict) -> None:
         kind = ev["event"]
         v = ev.get("velocity")
-        tag = f"{v:g} m/s" if v is not None else ""
+        tag = f"{v:g} m/s" if v is not None else ev.get("run", "")
         if kind == "settle-start":
             click.echo(f"settling the bed into {ev['path']}", err=True)
         elif kind == "settle-done":
@@ -33,13 +33,21 @@ def _printer(quiet: bool):
             click.echo(f"{tag}: {'resuming' if ev.get('resume') else 'started'} ({ev['run_dir']})", err=True)
         elif kind == "case-done":
             s = ev.get("summary", {})
-            d, h = s.get("void_depth_mm_p50", s.get("void_depth_mm")), s.get("void_height_mm_p50", s.get("void_height_mm"))
-            size = f", depth {d:.0f} mm, height {h:.0f} mm" if isinstance(d, (int, float)) and isinstance(h, (int, float)) else ""
+            plateaus = s.get("plateaus") if v is None else None
+            size = "" if plateaus else _size(s)
             click.echo(f"{tag}: {s.get('stage', 'finished')} in {ev['wall_time_s']:.1f} s{size}", err=True)
+            for p in plateaus or ():
+                click.echo(f"  {p.get('velocity_m_s', float('nan')):g} m/s {p.get('direction', '')}{_size(p)}", err=True)
         elif kind == "case-failed":
             click.echo(f"{tag}: failed: {ev['error']}", err=True)
 
     return show
+
+
+def _size(s: dict) -> str:
+    """", depth D mm, height H mm" at P > 50 % (else the best level) of a summary or plateau, or ""."""
+    d, h = s.get("void_depth_mm_p50", s.get("void_depth_mm")), s.get("void_height_mm_p50", s.get("void_height_mm"))
+    return f", depth {d:.0f} mm, height {h:.0f} mm" if isinstance(d, (int, float)) and isinstance(h, (int, float)) else ""
 
 
 @click.command()
@@ -52,6 +60,8 @@ def _printer(quiet: bool):
 @click.option("--workers", type=int, help="Worker processes of the local cluster (default: one a core, at most one a case).")
 @click.option("--threads", type=int, help="Numba threads per case (default: cores / workers on the local cluster, "
               "a worker machine's cores / its worker's --nthreads on --scheduler; at most NUMBA_NUM_THREADS).")
+@click.option("--hysteresis", is_flag=True, help="One run instead: up through the velocities, then back down (the top "
+              "once), each plateau time.end long, the void measured on each; the report draws the loop.")
 @click.option("--report", "report_dir", type=click.Path(file_okay=False), help="Only (re)build the table, figures and report.html of this sweep folder.")
 @click.option("--cold-model", "cold_run", type=click.Path(file_okay=False), metavar="RUN_DIR",
               help="With --report: a finished cold-model run whose void the report sets beside the experiment's.")
@@ -59,20 +69,22 @@ def _printer(quiet: bool):
 @force_option
 @quiet_option
 @json_option
-def sweep(case, velocities, out, scheduler, connect_timeout, workers, threads, report_dir, cold_run, overrides, force,
-          quiet, as_json):
+def sweep(case, velocities, out, scheduler, connect_timeout, workers, threads, hysteresis, report_dir, cold_run,
+          overrides, force, quiet, as_json):
     """Run CASE at several blast velocities from one settled bed, in parallel on Dask.
 
     Writes one run folder a velocity (v168/, v184/, ...), table.csv,
     table.parquet, figures/ and a self-contained report.html. With
-    --scheduler the workers must see the --out folder by the same path.
+    --hysteresis, one run (hysteresis/) of the up-and-down schedule instead,
+    its table one row a plateau. With --scheduler the workers must see the
+    --out folder by the same path.
     """
     from tuyere.report import build_report
     from tuyere.sweep import check_scheduler_address, check_velocities, parse_velocities, run_sweep
 
     if report_dir:
-        if case or out or velocities or scheduler:
-            raise CaseError("--report DIR takes no CASE, --out, --velocities or --scheduler")
+        if case or out or velocities or scheduler or hysteresis:
+            raise CaseError("--report DIR takes no CASE, --out, --velocities, --scheduler or --hysteresis")
         files = build_report(report_dir, cold_run=cold_run)
         if as_json:
             click.echo(json.dumps({"sweep_dir": str(report_dir), "files": [str(f) for f in files]}))
@@ -94,7 +106,7 @@ def sweep(case, velocities, out, scheduler, connect_timeout, workers, threads, r
         check_scheduler_address(scheduler)
     result = run_sweep(c, vs, out, run_one=runner.blast_case, settle_one=runner.settle_one, scheduler=scheduler,
                        n_workers=workers, threads=threads, progress=_printer(quiet or as_json),
-                       connect_timeout=connect_timeout)
+                       hysteresis=hysteresis, connect_timeout=connect_timeout)
     if as_json:
         from tuyere.report import collect_rows
 

@@ -63,6 +63,7 @@ from tuyere.gas import _kernels as K
 from tuyere.gas import linear
 from tuyere.gas.operators import divergence, face_average_axis, gradient_axis
 from tuyere.gas.state import GasState
+from tuyere.schedule import inlet_velocity
 
 C_MU, C1, C2, SIGMA_K, SIGMA_EPS = 0.09, 1.44, 1.92, 1.0, 1.3
 K_MIN, EPS_MIN = 1e-10, 1e-10
@@ -112,7 +113,7 @@ class GasSolver:
     grid : GasGrid
     case : tuyere.case.Case
         Reads ``gas`` (density, viscosity, turbulence, outlet_pressure,
-        step), ``blast`` (velocity, turbulence_intensity, ramp_time),
+        step), ``blast`` (velocity or schedule, ramp_time, ramp_s, turbulence_intensity),
         ``tuyere.side`` (inlet turbulence length 0.07 side) and
         ``coupling.void_fraction_min`` (the floor on e) and
         ``coupling.void_fraction_rate`` (keep ∂e/∂t in continuity).
@@ -142,9 +143,11 @@ class GasSolver:
         self.nu = g.viscosity / g.density
         self.turbulent = g.turbulence == "k-epsilon"
         self.p_out = g.outlet_pressure
-        self.blast = case.blast.velocity
+        self.plateaus = case.plateaus()
+        #: the top velocity of the blast, m/s (the step limit and the divergence check)
+        self.blast = max(p.velocity for p in self.plateaus)
         self.intensity = case.blast.turbulence_intensity
-        self.ramp = case.blast.ramp_time
+        self.ramp, self.ramp_s = case.blast.ramp_time, case.blast.ramp_s
         self.inlet_length = 0.07 * case.tuyere.side
         self.eps_min = case.coupling.void_fraction_min
         self.void_rate = case.coupling.void_fraction_rate
@@ -256,10 +259,9 @@ class GasSolver:
 
     # ------------------------------------------------------------ state
     def inlet_velocity(self, time: float) -> float:
-        """Superficial gas velocity at the inlet faces at ``time`` (linear ramp), m/s."""
-        if self.ramp > 0:
-            return self.blast * min(1.0, time / self.ramp)
-        return self.blast
+        """Superficial gas velocity at the inlet faces at ``time``, m/s: u_in(t) of the case's plateaus
+        and ramps (`tuyere.schedule.inlet_velocity`)."""
+        return inlet_velocity(time, self.plateaus, ramp_time=self.ramp, ramp_s=self.ramp_s)
 
     def inlet_turbulence(self, time: float) -> tuple[float, float]:
         """Inlet k = 1.5 (I U)² and ε_t = Cμ^¾ k^{3/2}/ℓ with ℓ = 0.07 × tuyere side."""
@@ -270,17 +272,17 @@ class GasSolver:
         """Gas at rest (inlet faces at the inlet velocity), pressure at the outlet's.
 
         When turbulent: ``k`` (m²/s²) and ε_t such that ν_t = ``nu_t_ratio`` ν;
-        by default, with an inlet, the inlet's k and ε_t at full blast (the usual
-        start, which keeps the wall-function ε_t of the first steps sane), else
-        k = 1e-4 m²/s².
+        by default, with an inlet, the inlet's k and ε_t at the first plateau's full
+        blast (the usual start, which keeps the wall-function ε_t of the first steps
+        sane), else k = 1e-4 m²/s².
         """
         grid = self.grid
         e = self._void(void_fraction)
         u = [np.zeros(grid.face_shape(a)) for a in range(3)]
         u[grid.inlet_axis] = self._fixed_values(grid.inlet_axis, face_average_axis(grid, e, grid.inlet_axis), 0.0)
         shape = grid.shape
-        if self.turbulent and k is None and grid.inlet.any() and self.blast > 0:
-            k0, e0 = self.inlet_turbulence(max(self.ramp, 0.0))
+        if self.turbulent and k is None and grid.inlet.any() and self.inlet_velocity(self.ramp) > 0:
+            k0, e0 = self.inlet_turbulence(self.ramp)
             kk, ee = np.full(shape, k0), np.full(shape, e0)
             nut = C_MU * kk**2 / ee
         elif self.turbulent:

@@ -12,6 +12,7 @@ from `RunDir` and `SweepDir`. A run directory holds::
     snapshots/p_NNNNNN.h5   particle snapshots (position, velocity, radius)
     gas/g_NNNNNN.h5         gas fields at the same times
     morphology/        the void (`tuyere.morphology`)
+    morphology/plateau-NN/  the void of plateau NN (1, 2, ...) of a scheduled blast (`tuyere.schedule`)
     log.txt            what the run did
     lock               the process writing into it
 
@@ -49,6 +50,7 @@ CHECKPOINT_META = "checkpoint.json"
 SETTLE_DIR = "settle"
 SNAPSHOT_DIR = "snapshots"
 GAS_DIR = "gas"
+MORPHOLOGY_DIR = "morphology"
 #: the stages a run's summary.json names, in order; ``failed`` from any of them
 STAGES = ("created", "settling", "settled", "blasting", "blasted", "done", "failed")
 _UMASK = os.umask(0)
@@ -302,6 +304,14 @@ class RunDir:
         return {kind: self.checkpoint_dir / f"{kind}_{generation}.h5" for kind in ("particles", "gas", "solver")}
 
     @property
+    def morphology_dir(self) -> Path:
+        return self.path / MORPHOLOGY_DIR
+
+    def plateau_morphology_dir(self, number: int) -> Path:
+        """The void of plateau ``number`` (1, 2, ...) of a scheduled blast: ``morphology/plateau-NN``."""
+        return self.morphology_dir / f"plateau-{number:02d}"
+
+    @property
     def last_good_gas(self) -> Path:
         """The gas state before a gas step that diverged."""
         return self.checkpoint_dir / "gas_last_good.h5"
@@ -363,11 +373,14 @@ class SweepDir:
         case.toml          the base case (blast.velocity is set per case)
         settled/settled.h5 the bed, settled once, that every case starts from
         v168/ v184/ ...    one run directory per velocity (``v{velocity:g}``)
+        hysteresis/        instead, with ``--hysteresis``: the one run of the up-and-down schedule
         table.csv, table.parquet, figures/*.png, report.html   (`tuyere.report`)
         lock               the sweep process writing into it
     """
 
     MANIFEST = "sweep.json"
+    #: the run directory of a hysteresis sweep
+    HYSTERESIS = "hysteresis"
 
     def __init__(self, path: str | Path):
         self.path = Path(path)

@@ -8,7 +8,9 @@ empirical correlations (`tuyere.correlations`), the Froude similarity of
 paper-slot and cold-model (`tuyere.similarity`), a `cold-model` run's void
 beside the experiment's when one is attached (``cold_run``, kept in the
 sweep folder as ``cold-model.json``), the case file, the versions of tuyere
-and its main dependencies, the machine and the wall times.
+and its main dependencies, the machine and the wall times. A hysteresis
+sweep's report draws the loop instead of the curves and sets each velocity's
+up and down branches side by side (`loop_pairs`).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from tuyere.io.rundir import RunDir, SweepDir
 from tuyere.report import html as H
 from tuyere.report.figures import write_figures
 from tuyere.report.paper import PAPER_CITATION, PAPER_VALUES
-from tuyere.report.table import COLUMNS, collect_rows, row_for_run, write_table
+from tuyere.report.table import collect_rows, loop_pairs, row_for_run, table_columns, write_table
 
 __all__ = ["build_report", "cold_model_record", "collect_rows", "write_table", "versions", "machine"]
 
@@ -78,8 +80,8 @@ def _monotonic(rows: list[dict], key: str) -> str:
     return "yes" if all(b >= a for a, b in zip(ys, ys[1:])) else "no"
 
 
-def _section_table(rows: list[dict]) -> str:
-    shown = [c for c in COLUMNS if c[0] not in ("run_dir",)]
+def _section_table(rows: list[dict], hysteresis: bool = False) -> str:
+    shown = [c for c in table_columns(rows) if c[0] not in ("run_dir",)]
     body = []
     for r in rows:
         cells = []
@@ -101,9 +103,27 @@ def _section_table(rows: list[dict]) -> str:
             + (f"<p>The paper's values ({H.esc(PAPER_CITATION)}):</p><ul>{notes}</ul>" if notes else
                "<p class=\"na\">The paper reports no values for this case.</p>")
             + f"<details><summary>Columns</summary><ul>{legend}</ul></details>"
-            + f"<p>Trend with velocity: depth at P &gt; 50 % monotonic: <b>{_monotonic(rows, 'void_depth_mm_p50')}</b>; "
-              f"height at P &gt; 50 % monotonic: <b>{_monotonic(rows, 'void_height_mm_p50')}</b>. "
-              f"Deviations within &plusmn;{ACCEPT_PCT:g} % of the paper are green.</p>")
+            + (_loop_text(rows) if hysteresis else
+               f"<p>Trend with velocity: depth at P &gt; 50 % monotonic: <b>{_monotonic(rows, 'void_depth_mm_p50')}</b>; "
+               f"height at P &gt; 50 % monotonic: <b>{_monotonic(rows, 'void_height_mm_p50')}</b>. "
+               f"Deviations within &plusmn;{ACCEPT_PCT:g} % of the paper are green.</p>"))
+
+
+def _loop_text(rows: list[dict]) -> str:
+    """The loop in numbers: each velocity blown on both branches, down against up at P > 50 %."""
+    pairs = loop_pairs(rows)
+    if not pairs:
+        return '<p class="na">No velocity measured on both branches yet.</p>'
+    body = [[H.fmt(p["velocity_m_s"]), H.fmt(p["depth_up_mm"]), H.fmt(p["depth_down_mm"]),
+             H.fmt(p["depth_down_minus_up_mm"]), H.fmt(p["height_up_mm"]), H.fmt(p["height_down_mm"]),
+             H.fmt(p["height_down_minus_up_mm"])] for p in pairs]
+    return ("<h3>The loop: each velocity on the way up and on the way down (P &gt; 50 %)</h3>"
+            + H.table(["u (m/s)", "depth up (mm)", "depth down (mm)", "down - up", "height up (mm)",
+                       "height down (mm)", "down - up"], body)
+            + "<p>The literature's raceway is larger on the decreasing branch (Flint &amp; Burgess 1992; "
+              "Sarkar, Gupta et al., Metall. Mater. Trans. B 2003; Rajneesh, Sarkar &amp; Gupta, ISIJ Int. 44 "
+              "(2004) 1298): down - up &gt; 0. The figure's error bars are the 95 % intervals where the "
+              "morphology gives them.</p>")
 
 
 def _section_correlations(case, rows) -> tuple[str, list]:
@@ -111,7 +131,7 @@ def _section_correlations(case, rows) -> tuple[str, list]:
 
     if case is None:
         return "<h2>Empirical correlations</h2><p class=\"na\">No case.toml in the sweep folder.</p>", []
-    vs = [r["velocity_m_s"] for r in rows] or [case.blast.velocity]
+    vs = sorted({r["velocity_m_s"] for r in rows}) or [case.blast.velocity]
     evals = evaluate(case, vs)
     parts = ["<h2>Empirical correlations</h2>"]
     for c in evals:
@@ -252,10 +272,13 @@ def _settled_bed_line(sweep_dir: Path) -> str:
 
 
 def _section_runs(rows, manifest, sweep_dir: Path) -> str:
-    body = []
-    for r in rows:
+    body, runs = [], {}
+    for r in rows:  # a hysteresis sweep's plateaus are one run
+        runs.setdefault(r["run_dir"], []).append(r)
+    for r, *more in runs.values():
         entry = manifest.get("cases", {}).get(r["run_dir"], {})
-        body.append([H.esc(r["run_dir"]), H.fmt(r["velocity_m_s"]), H.esc(entry.get("status") or r["status"] or ""),
+        velocity = H.fmt(r["velocity_m_s"]) if not more else H.esc(" → ".join(f"{x['velocity_m_s']:g}" for x in [r, *more]))
+        body.append([H.esc(r["run_dir"]), velocity, H.esc(entry.get("status") or r["status"] or ""),
                      H.fmt(r.get("wall_time_s")), H.fmt(entry.get("task_wall_time_s")),
                      H.esc(entry.get("host", "")), H.esc(entry.get("error", ""))])
     settle = manifest.get("settle", {})
@@ -291,10 +314,12 @@ def build_report(sweep_dir, *, cold_run=None) -> list[Path]:
         cold = [sweep_dir / COLD_FILE]
     case, case_text = _load_case(sweep_dir)
     case_name = manifest.get("case") or (case.name if case else sweep_dir.name)
+    hysteresis = bool(manifest.get("hysteresis"))
     written = cold + write_table(rows, sweep_dir)
     corr_html, evals = _section_correlations(case, rows)
-    figs = write_figures(rows, sweep_dir, correlations=evals, title=f"{case_name}: void size against blast velocity",
-                         case_name=case_name)
+    title = f"{case_name}: " + ("the hysteresis loop, the void on each plateau in the order blown" if hysteresis
+                                else "void size against blast velocity")
+    figs = write_figures(rows, sweep_dir, correlations=evals, title=title, case_name=case_name, hysteresis=hysteresis)
     written += [p for p in figs.values() if p is not None]
     n_done = sum(1 for r in rows if r["status"] == "done")
     sections = [
@@ -303,8 +328,12 @@ def build_report(sweep_dir, *, cold_run=None) -> list[Path]:
         f"<code>{H.esc(sweep_dir.resolve())}</code>. Cases done: <b>{n_done} of {len(rows)}</b>"
         + (" &mdash; a partial sweep: re-run the same <code>tuyere sweep</code> command to finish it." if n_done < len(rows) else ".")
         + "</p>",
-        _section_table(rows),
+        _section_table(rows, hysteresis),
         "<h2>Figures</h2>",
+        H.image(figs["loop"], "the hysteresis loop",
+                "void depth and height on each plateau against its velocity, in the order blown: the up branch and "
+                "the down branch in two colours, P > 50 % filled, the best level hollow, 95 % intervals as error "
+                "bars where the morphology gives them") if hysteresis else
         H.image(figs["depth_height"], "depth and height against velocity",
                 "void depth and height against blast velocity: ours at P > 50 % and at the best level, the paper's "
                 "(stars; ≈ marks the paper's approximate values), correlations where evaluable"),
@@ -315,7 +344,11 @@ def build_report(sweep_dir, *, cold_run=None) -> list[Path]:
         _section_cold_model(sweep_dir, rows),
         _section_runs(rows, manifest, sweep_dir),
         "<h2>Case file</h2>" + (f"<pre>{H.esc(case_text)}</pre>" if case_text else '<p class="na">no case.toml</p>')
-        + "<p>Each run sets <code>blast.velocity</code> to its velocity; every other key is as above.</p>",
+        + ("<p>The one run blows <code>blast.schedule</code> = "
+           + H.esc(manifest.get("cases", {}).get(SweepDir.HYSTERESIS, {}).get("schedule"))
+           + " ([velocity m/s, duration s]: up through <code>blast.sweep</code> and back down, each plateau "
+             "<code>time.end</code> long); every other key is as above.</p>" if hysteresis else
+           "<p>Each run sets <code>blast.velocity</code> to its velocity; every other key is as above.</p>"),
         "<h2>Versions</h2>" + _kv(versions()),
         "<h2>Machine</h2>" + _kv(machine()),
         f"<h2>Reference</h2><p>{H.esc(PAPER_CITATION)}. Reported values used: "

@@ -1,5 +1,5 @@
-"""Sweep figures (matplotlib, Agg): depth and height against velocity, the voids side by side,
-the probability maps.
+"""Sweep figures (matplotlib, Agg): depth and height against velocity (a hysteresis sweep: the
+loop, `loop_figure`), the voids side by side, the probability maps.
 
 The side-by-side figures use what each run's morphology left in
 ``RUN/morphology/``: ``probability.npz`` (counts, n_frames, tip, mm_per_px)
@@ -18,7 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from tuyere.io.rundir import atomic_path
+from tuyere.io.rundir import RunDir, atomic_path
 from tuyere.report.paper import PAPER_VALUES
 
 VOID_PNG_PREFERENCE = ("boundaries.png", "levels_grid.png")
@@ -85,12 +85,74 @@ def depth_height_figure(rows: list[dict], path: Path, *, correlations: list[dict
     return _save(fig, path)
 
 
-def _morph_dir(run_dir: Path) -> Path:
-    return Path(run_dir) / "morphology"
+#: the two branches of a hysteresis loop and their colours
+BRANCH_COLOURS = {"up": "C0", "down": "C3"}
 
 
-def _pick_png(run_dir: Path, preference, *, exclude=("probability",)) -> Path | None:
-    mdir = _morph_dir(run_dir)
+def _branches(rows: list[dict]) -> list[str]:
+    """Each row's branch: its direction, a ``hold`` staying on the branch before it (the first: up)."""
+    out, branch = [], "up"
+    for r in rows:
+        branch = r["direction"] if r.get("direction") in BRANCH_COLOURS else branch
+        out.append(branch)
+    return out
+
+
+def loop_figure(rows: list[dict], path: Path, *, title: str = "") -> Path | None:
+    """The hysteresis loop: depth and height against velocity, rows in the order blown.
+
+    Each step from one plateau to the next is drawn in the colour of the branch it goes to (up, down),
+    P > 50 % filled and solid, the best level hollow and dotted; a row's ``_ci95`` interval of a value
+    is its error bar.
+    """
+    if not rows:
+        return None
+    branches = _branches(rows)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=120, sharex=True)
+    for ax, q, label in ((axes[0], "depth", "void depth (mm)"), (axes[1], "height", "void height (mm)")):
+        for key, what, line, marker in ((f"void_{q}_mm_p50", "P > 50 %", "-", dict(marker="o")),
+                                        (f"void_{q}_mm_best", "best level", ":", dict(marker="s", mfc="none"))):
+            pts = [(r, b) for r, b in zip(rows, branches) if r.get(key) is not None]
+            for (r0, _), (r1, b) in zip(pts, pts[1:]):
+                ax.plot([r0["velocity_m_s"], r1["velocity_m_s"]], [r0[key], r1[key]], linestyle=line,
+                        color=BRANCH_COLOURS[b])
+            for branch, colour in BRANCH_COLOURS.items():
+                on = [r for r, b in pts if b == branch]
+                if not on:
+                    continue
+                y = np.array([r[key] for r in on], float)
+                ci = [r.get("_ci95", {}).get(key) or [None, None] for r in on]
+                lo = np.array([np.nan if c[0] is None else c[0] for c in ci], float)
+                hi = np.array([np.nan if c[1] is None else c[1] for c in ci], float)
+                yerr = None
+                if np.isfinite(lo).any() or np.isfinite(hi).any():
+                    yerr = np.nan_to_num(np.vstack([y - lo, hi - y]), nan=0.0).clip(min=0.0)
+                ax.errorbar([r["velocity_m_s"] for r in on], y, yerr=yerr, linestyle="none", color=colour,
+                            capsize=3, label=f"{branch}, {what}", **marker)
+        ax.set_xlabel("blast velocity at the tip (m/s)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        else:
+            ax.text(0.5, 0.5, "no void measured yet", transform=ax.transAxes, ha="center", color="0.5")
+    fig.suptitle(title or "hysteresis loop: the void on each plateau, in the order blown", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _morph_dir(sweep_dir: Path, row: dict) -> Path:
+    """A row's morphology folder: its ``_morphology_dir`` (a plateau's), else its run's."""
+    if row.get("_morphology_dir"):
+        return Path(sweep_dir) / row["_morphology_dir"]
+    return RunDir(Path(sweep_dir) / row["run_dir"]).morphology_dir
+
+
+def _row_label(row: dict) -> str:
+    return f"{row['velocity_m_s']:g} m/s" + (f" {row['direction']}" if row.get("direction") else "")
+
+
+def _pick_png(mdir: Path, preference, *, exclude=("probability",)) -> Path | None:
     if not mdir.is_dir():
         return None
     for name in preference:
@@ -124,14 +186,14 @@ def voids_figure(rows: list[dict], sweep_dir: Path, path: Path) -> Path | None:
     """The voids side by side (the paper's Fig. 6): each run's morphology boundaries picture."""
     items = []
     for r in rows:
-        p = _pick_png(Path(sweep_dir) / r["run_dir"], VOID_PNG_PREFERENCE)
+        p = _pick_png(_morph_dir(sweep_dir, r), VOID_PNG_PREFERENCE)
         if p is not None:
-            items.append((f"{r['velocity_m_s']:g} m/s", p))
+            items.append((_row_label(r), p))
     return _montage(items, path, "voids by blast velocity (each run's morphology figure)")
 
 
-def _load_probability(run_dir: Path):
-    f = _morph_dir(run_dir) / "probability.npz"
+def _load_probability(mdir: Path):
+    f = mdir / "probability.npz"
     if not f.is_file():
         return None
     try:
@@ -150,12 +212,12 @@ def probability_figure(rows: list[dict], sweep_dir: Path, path: Path) -> Path | 
     """P_pix,w maps side by side on one scale, 50 % contour, axes in mm from the tuyere tip."""
     maps = []
     for r in rows:
-        got = _load_probability(Path(sweep_dir) / r["run_dir"])
+        got = _load_probability(_morph_dir(sweep_dir, r))
         if got is not None:
             maps.append((r, *got))
     if not maps:
-        items = [(f"{r['velocity_m_s']:g} m/s", p) for r in rows
-                 if (p := _pick_png(Path(sweep_dir) / r["run_dir"], PROBABILITY_PNG_PREFERENCE, exclude=())) is not None
+        items = [(_row_label(r), p) for r in rows
+                 if (p := _pick_png(_morph_dir(sweep_dir, r), PROBABILITY_PNG_PREFERENCE, exclude=())) is not None
                  and "prob" in p.name]
         return _montage(items, path, "probability maps (each run's morphology figure)")
     # one window for all: around the tip, as far as the largest void reaches (or 1/3 of the image)
@@ -179,7 +241,7 @@ def probability_figure(rows: list[dict], sweep_dir: Path, path: Path) -> Path | 
             ys = np.linspace(ext[3], ext[2], sub.shape[0])
             ax.contour(xs, ys, sub, levels=[0.5], colors="cyan", linewidths=0.8)
         ax.plot([0], [0], marker="+", color="lime", markersize=8)
-        ax.set_title(f"{r['velocity_m_s']:g} m/s", fontsize=9)
+        ax.set_title(_row_label(r), fontsize=9)
         ax.set_xlabel("x from tip (mm)", fontsize=8)
         ax.tick_params(labelsize=7)
     axes[0][0].set_ylabel("y from tip axis (mm)", fontsize=8)
@@ -188,12 +250,18 @@ def probability_figure(rows: list[dict], sweep_dir: Path, path: Path) -> Path | 
     return _save(fig, path)
 
 
-def write_figures(rows: list[dict], sweep_dir: Path, *, correlations=None, title: str = "", case_name: str = "") -> dict:
-    """All sweep figures into ``sweep_dir/figures``; returns {name: path or None}."""
+def write_figures(rows: list[dict], sweep_dir: Path, *, correlations=None, title: str = "", case_name: str = "",
+                  hysteresis: bool = False) -> dict:
+    """All sweep figures into ``sweep_dir/figures``; returns {name: path or None}: ``depth_height``
+    (a hysteresis sweep: ``loop``), ``voids`` and ``probability_maps``."""
     fdir = Path(sweep_dir) / "figures"
+    if hysteresis:
+        first = {"loop": loop_figure(rows, fdir / "loop.png", title=title)}
+    else:
+        first = {"depth_height": depth_height_figure(rows, fdir / "depth_height.png", correlations=correlations,
+                                                     title=title, case_name=case_name)}
     return {
-        "depth_height": depth_height_figure(rows, fdir / "depth_height.png", correlations=correlations, title=title,
-                                            case_name=case_name),
+        **first,
         "voids": voids_figure(rows, sweep_dir, fdir / "voids.png"),
         "probability_maps": probability_figure(rows, sweep_dir, fdir / "probability_maps.png"),
     }

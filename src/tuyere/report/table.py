@@ -3,6 +3,11 @@
 A run's ``summary.json`` is read first; what it lacks is taken from
 ``RUN/morphology/morphology.json`` (levels "50" and the best level); what
 neither holds is missing (empty in CSV, null in Parquet), never guessed.
+
+A hysteresis sweep's table has one row a plateau of its one run, in the order
+blown, from the run's ``plateaus`` (`tuyere.runner.morph_plateaus`), with a
+``direction`` column (`table_columns`); `loop_pairs` sets each velocity's up
+and down branches side by side.
 """
 
 from __future__ import annotations
@@ -39,6 +44,18 @@ COLUMNS = [
     ("run_dir", "str", "run directory, relative to the sweep"),
 ]
 COLUMN_NAMES = [c[0] for c in COLUMNS]
+#: the column a hysteresis sweep's table adds after ``status``
+DIRECTION_COLUMN = ("direction", "str", "up / down / hold: the plateau's velocity against the one before")
+#: a plateau entry's best-level keys (summary.json's names) and the table's
+_PLATEAU_BEST = {"void_depth_mm": "void_depth_mm_best", "void_height_mm": "void_height_mm_best"}
+
+
+def table_columns(rows: list[dict]) -> list[tuple]:
+    """`COLUMNS`, with `DIRECTION_COLUMN` after ``status`` when a row has a direction (a hysteresis sweep)."""
+    if not any(r.get("direction") for r in rows):
+        return COLUMNS
+    i = COLUMN_NAMES.index("status") + 1
+    return COLUMNS[:i] + [DIRECTION_COLUMN] + COLUMNS[i:]
 
 
 def _num(x):
@@ -113,14 +130,95 @@ def row_for_run(run_dir: Path, velocity: float, *, case_name: str, status: str |
     return row
 
 
+def rows_for_schedule(run_dir: Path, schedule, *, case_name: str, status: str | None = None,
+                      summary: dict | None = None) -> list[dict]:
+    """One table row a plateau of ``schedule`` (pairs [velocity m/s, duration s]), in order, from the
+    ``plateaus`` of ``run_dir``'s summary.json; a plateau not measured yet has its values missing.
+
+    Each row holds ``direction`` and, private, ``_ci95`` ({column: [low, high]}, the intervals the
+    entry holds) and ``_morphology_dir`` (the plateau's morphology folder, relative to the sweep).
+    """
+    from tuyere.schedule import plateaus
+
+    run = RunDir(run_dir)
+    s = run.summary() or dict(summary or {})
+    measured = s.get("plateaus") or []
+    rows = []
+    for number, p in enumerate(plateaus(schedule), start=1):
+        m = measured[number - 1] if number <= len(measured) and isinstance(measured[number - 1], dict) else {}
+        d50, h50 = _num(m.get("void_depth_mm_p50")), _num(m.get("void_height_mm_p50"))
+        dbest, hbest = _num(m.get("void_depth_mm")), _num(m.get("void_height_mm"))
+        paper = paper_value(case_name, p.velocity) or {}
+        pd, ph = _num(paper.get("depth_mm")), _num(paper.get("height_mm"))
+        ci = {}
+        for key, value in m.items():
+            base = key.removesuffix("_ci95")
+            if key.endswith("_ci95") and isinstance(value, (list, tuple)) and len(value) == 2:
+                ci[_PLATEAU_BEST.get(base, base)] = [_num(value[0]), _num(value[1])]
+        rows.append({
+            "velocity_m_s": p.velocity,
+            "status": status or s.get("stage") or ("pending" if not run.path.exists() else "unknown"),
+            "direction": p.direction,
+            "void_depth_mm_p50": d50,
+            "void_height_mm_p50": h50,
+            "h_over_d_p50": _ratio(h50, d50),
+            "void_area_mm2_p50": _num(m.get("void_area_mm2_p50")),
+            "best_level": _num(m.get("best_level")),
+            "void_depth_mm_best": dbest,
+            "void_height_mm_best": hbest,
+            "h_over_d_best": _ratio(hbest, dbest),
+            "void_area_mm2": _num(m.get("void_area_mm2")),
+            "paper_depth_mm": pd,
+            "paper_height_mm": ph,
+            "depth_vs_paper_pct": None if _ratio(d50, pd) is None else 100.0 * (d50 / pd - 1.0),
+            "height_vs_paper_pct": None if _ratio(h50, ph) is None else 100.0 * (h50 / ph - 1.0),
+            "wall_time_s": None,
+            "particles": _num(s.get("particles")),
+            "run_dir": run.path.name,
+            "_ci95": ci,
+            "_morphology_dir": str(run.plateau_morphology_dir(number).relative_to(run.path.parent)),
+            "_paper_note": paper.get("note"),
+            "_paper_approx": paper.get("approx"),
+        })
+    return rows
+
+
+def loop_pairs(rows: list[dict]) -> list[dict]:
+    """Each velocity a hysteresis sweep blew on both branches: ``velocity_m_s`` and, at P > 50 %, the
+    last ``up`` and ``down`` plateau's depth and height (mm) with ``down - up``; sorted by velocity."""
+    last = {}
+    for r in rows:
+        if r.get("direction") in ("up", "down"):
+            last[(r["velocity_m_s"], r["direction"])] = r
+    out = []
+    for v in sorted({v for v, _ in last}):
+        up, down = last.get((v, "up")), last.get((v, "down"))
+        if up is None or down is None:
+            continue
+        pair = {"velocity_m_s": v}
+        for q in ("depth", "height"):
+            a, b = up.get(f"void_{q}_mm_p50"), down.get(f"void_{q}_mm_p50")
+            pair.update({f"{q}_up_mm": a, f"{q}_down_mm": b,
+                         f"{q}_down_minus_up_mm": None if a is None or b is None else b - a})
+        out.append(pair)
+    return out
+
+
 def collect_rows(sweep_dir: Path) -> tuple[list[dict], dict]:
-    """Rows of a finished or partial sweep (sorted by velocity) and its manifest.
+    """Rows of a finished or partial sweep (sorted by velocity; a hysteresis sweep's in the order
+    blown, `rows_for_schedule`) and its manifest.
 
     Without ``sweep.json`` the ``v*/`` folders are read (their velocity from the name).
     """
     sweep_dir = Path(sweep_dir)
     manifest = SweepDir(sweep_dir).manifest()
     case_name = manifest.get("case") or _case_name(sweep_dir)
+    if manifest.get("hysteresis"):
+        rows = []
+        for name, entry in manifest.get("cases", {}).items():
+            rows += rows_for_schedule(sweep_dir / name, entry.get("schedule") or [], case_name=case_name,
+                                      status=entry.get("status"), summary=entry.get("summary"))
+        return rows, manifest
     entries = {}
     for name, entry in manifest.get("cases", {}).items():
         entries[name] = (float(entry["velocity_m_s"]), entry.get("status"), entry.get("summary"))
@@ -143,12 +241,13 @@ def _case_name(sweep_dir: Path) -> str:
 
 
 def table_csv(rows: list[dict]) -> str:
+    names = [c[0] for c in table_columns(rows)]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(COLUMN_NAMES)
+    w.writerow(names)
     for r in rows:
         w.writerow(["" if r.get(c) is None else (f"{r[c]:.6g}" if isinstance(r[c], float) else r[c])
-                    for c in COLUMN_NAMES])
+                    for c in names])
     return buf.getvalue()
 
 
@@ -161,7 +260,7 @@ def write_table(rows: list[dict], out_dir: Path) -> list[Path]:
     csv_path, pq_path = out_dir / "table.csv", out_dir / "table.parquet"
     rundir.write_text_atomic(csv_path, table_csv(rows))
     arrays = {}
-    for name, kind, _ in COLUMNS:
+    for name, kind, _ in table_columns(rows):
         values = [r.get(name) for r in rows]
         arrays[name] = pa.array(values, type=pa.float64() if kind == "float" else pa.string())
     table = pa.table(arrays)
