@@ -85,8 +85,33 @@ def fake_run_one(case, run_dir, settled_path, *, resume):
     counts = np.clip(10 * (1.5 - ((xx - 20) / (d / 2.0)) ** 2 - ((yy - 60) / (h / 4.0)) ** 2), 0, 10).astype(np.int32)
     np.savez_compressed(mdir / "probability.npz", counts=counts, n_frames=10, tip=np.array([20.0, 60.0]), mm_per_px=2.0)
     (run_dir / "checkpoint.h5").unlink()
+    plateaus = _fake_plateaus(case, run_dir, counts) if case.blast.schedule else {}
     return rundir.update_summary(run_dir, stage="done", particles=2500, blast_velocity_m_s=v, wall_time_s=0.01,
-                                 resumed=resume)
+                                 resumed=resume, **plateaus)
+
+
+def _loop_void(velocity: float, direction: str) -> tuple[float, float]:
+    """The fake loop: on the way down the void is 20 % larger (the literature's sign)."""
+    d, h = _void(velocity)
+    return (1.2 * d, 1.2 * h) if direction == "down" else (d, h)
+
+
+def _fake_plateaus(case, run_dir, counts) -> dict:
+    """summary.json's ``plateaus`` of a scheduled run, and a morphology folder a plateau."""
+    entries = []
+    for number, p in enumerate(case.plateaus(), start=1):
+        d, h = _loop_void(p.velocity, p.direction)
+        mdir = RunDir(run_dir).plateau_morphology_dir(number)
+        mdir.mkdir(parents=True)
+        np.savez_compressed(mdir / "probability.npz", counts=counts, n_frames=10, tip=np.array([20.0, 60.0]),
+                            mm_per_px=2.0)
+        entries.append({"velocity_m_s": p.velocity, "direction": p.direction, "start_s": p.start, "end_s": p.end,
+                        "window_s": list(p.window), "void_frames": 10, "void_depth_mm_p50": d,
+                        "void_height_mm_p50": h, "void_area_mm2_p50": 0.8 * d * h, "best_level": 40,
+                        "void_depth_mm": 1.1 * d, "void_height_mm": 1.1 * h, "void_area_mm2": d * h,
+                        "void_depth_mm_ci95": [d, 1.2 * d], "void_height_mm_ci95": [h, 1.2 * h],
+                        "bed_pressure_drop_median_pa": 100.0})
+    return {"plateaus": entries, "schedule": case.blast.schedule}
 
 
 def calls(sweep_dir: Path) -> list[str]:
@@ -146,6 +171,69 @@ def test_cli_sweep_on_local_cluster_writes_table_and_figures(monkeypatch, capsys
         png = out / "figures" / f"{name}.png"
         assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "report.html").is_file()
+
+
+def test_cli_hysteresis_sweep_is_one_up_down_run_with_a_direction_column(monkeypatch, capsys, tmp_path):
+    """`tuyere sweep --hysteresis`: one run, up then down with the top once, one table row a plateau in
+    the order blown, the loop figure and the loop in numbers in the report."""
+    from tuyere import runner
+
+    monkeypatch.setattr(runner, "blast_case", fake_run_one, raising=False)
+    monkeypatch.setattr(runner, "settle_one", fake_settle, raising=False)
+    out = tmp_path / "sweep"
+    args = ["sweep", "tiny", "--hysteresis", "--velocities", "60,40,80", "--out", str(out), "--workers", "1"]
+    main([*args, "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert res["failed"] == [] and calls(out) == ["settle", "hysteresis resume=False checkpoint_before=False"]
+    ups_downs = [40.0, 60.0, 80.0, 60.0, 40.0]
+    s = RunDir(out / "hysteresis").summary()
+    assert s["schedule"] == [[v, 0.5] for v in ups_downs]  # each plateau tiny's time.end long
+    assert [(r["velocity_m_s"], r["direction"]) for r in res["table"]] == list(
+        zip(ups_downs, ["up", "up", "up", "down", "down"]))
+    lines = (out / "table.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:3] == ["velocity_m_s", "status", "direction"]
+    rows = [dict(zip(header, line.split(","))) for line in lines[1:]]
+    for r, v, way in zip(rows, ups_downs, ["up", "up", "up", "down", "down"]):
+        d, h = _loop_void(v, way)
+        assert r["direction"] == way and r["status"] == "done" and r["run_dir"] == "hysteresis"
+        assert float(r["void_depth_mm_p50"]) == pytest.approx(d) and float(r["void_height_mm_best"]) == pytest.approx(1.1 * h)
+    png = out / "figures" / "loop.png"
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "figures" / "probability_maps.png").is_file() and not (out / "figures" / "depth_height.png").exists()
+    html = (out / "report.html").read_text()
+    assert "the hysteresis loop" in html and "each velocity on the way up and on the way down" in html
+    assert f"<td class=\"\">{0.2 * _void(40.0)[0]:.4g}</td>" in html  # down - up at 40 m/s
+    main(args)  # again: done, nothing runs
+    assert "hysteresis: done already" in capsys.readouterr().err and len(calls(out)) == 2
+
+
+def test_hysteresis_rows_carry_the_intervals_of_their_columns(tiny, tmp_path):
+    from tuyere.report import collect_rows
+    from tuyere.report.table import loop_pairs
+
+    out = tmp_path / "sweep"
+    run_sweep(tiny, [40.0, 60.0], out, run_one=fake_run_one, settle_one=fake_settle, scheduler="threads",
+              hysteresis=True, report=False)
+    rows, manifest = collect_rows(out)
+    assert manifest["hysteresis"] and [r["velocity_m_s"] for r in rows] == [40.0, 60.0, 40.0]
+    d, h = _void(40.0)
+    # summary.json's void_depth_mm is the best level's: its interval goes with the best-level column
+    assert rows[0]["_ci95"] == {"void_depth_mm_best": [d, 1.2 * d], "void_height_mm_best": [h, 1.2 * h]}
+    assert rows[2]["_morphology_dir"] == "hysteresis/morphology/plateau-03"
+    assert loop_pairs(rows) == [{"velocity_m_s": 40.0, "depth_up_mm": d, "depth_down_mm": 1.2 * d,
+                                 "depth_down_minus_up_mm": pytest.approx(0.2 * d), "height_up_mm": h,
+                                 "height_down_mm": 1.2 * h, "height_down_minus_up_mm": pytest.approx(0.2 * h)}]
+
+
+def test_plain_and_hysteresis_sweeps_keep_their_own_folders(tiny, tmp_path):
+    out = tmp_path / "sweep"
+    run_sweep(tiny, [40.0, 60.0], out, run_one=fake_run_one, settle_one=fake_settle, scheduler="threads",
+              hysteresis=True, report=False)
+    with pytest.raises(CaseError, match="holds a hysteresis sweep; use another folder for a plain one"):
+        run_sweep(tiny, [40.0, 60.0], out, run_one=fake_run_one, settle_one=fake_settle, scheduler="threads")
+    with pytest.raises(CaseError, match="--hysteresis: at least two velocities"):
+        run_sweep(tiny, [40.0], tmp_path / "other", run_one=fake_run_one, settle_one=fake_settle, hysteresis=True)
 
 
 # ---------------------------------------------------------------- resume

@@ -279,7 +279,8 @@ def _section_runs(rows, manifest, sweep_dir: Path) -> str:
         entry = manifest.get("cases", {}).get(r["run_dir"], {})
         velocity = H.fmt(r["velocity_m_s"]) if not more else H.esc(" → ".join(f"{x['velocity_m_s']:g}" for x in [r, *more]))
         body.append([H.esc(r["run_dir"]), velocity, H.esc(entry.get("status") or r["status"] or ""),
-                     H.fmt(r.get("wall_time_s")), H.fmt(entry.get("task_wall_time_s")),
+                     H.fmt(r.get("wall_time_s") if not more else (entry.get("summary") or {}).get("wall_time_s")),
+                     H.fmt(entry.get("task_wall_time_s")),
                      H.esc(entry.get("host", "")), H.esc(entry.get("error", ""))])
     settle = manifest.get("settle", {})
     return ("<h2>Runs and wall times</h2>"
