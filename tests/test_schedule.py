@@ -184,10 +184,14 @@ def _inlet_superficial(run_dir, case):
     return out
 
 
-def test_up_down_schedule_end_to_end(runs):
+def test_up_down_schedule_end_to_end(runs, capsys):
     """The plateaus in order, their windows and figures, finite voids; the tip blew the schedule."""
+    from tuyere.cli.run import _report
+
     run = RunDir(runs / "up-down")
     s = run.summary()
+    _report(s, run.path, as_json=False)
+    assert "plateau 3: 60 m/s down, 0.15-0.18 s: depth" in capsys.readouterr().out
     assert s["stage"] == "done" and s["simulated_s"] == pytest.approx(0.18)
     ps = s["plateaus"]
     assert [p["velocity_m_s"] for p in ps] == [60.0, 100.0, 60.0]

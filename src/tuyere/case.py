@@ -275,14 +275,13 @@ class Case(_Section):
         b = self.blast
         if b.schedule is None:
             return self
-        total = math.fsum(d for _, d in b.schedule)
-        if "end" not in self.time.model_fields_set:
-            self.time.end = total
-        elif not math.isclose(self.time.end, total, rel_tol=1e-9, abs_tol=1e-12):
+        ps = self.plateaus()
+        total = ps[-1].end
+        if "end" in self.time.model_fields_set and not math.isclose(self.time.end, total, rel_tol=1e-9):
             raise ValueError(f"time.end: {self.time.end:g} s, but the blast.schedule plateaus last {total:g} s in "
                              f"all; a scheduled run ends with its last plateau: set time.end = {total:g} or leave it out")
+        self.time.end = total  # to the last bit: the last plateau's window ends there
         b.velocity = b.schedule[0][0]
-        ps = self.plateaus()
         if "window" not in self.morphology.model_fields_set:
             self.morphology.window = ps[-1].window
         dt = self.time.frame_interval

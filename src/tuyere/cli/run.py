@@ -71,6 +71,10 @@ def _report(summary: dict, run_dir: Path, as_json: bool) -> None:
     elif "void_depth_mm" in summary:
         click.echo(f"void: depth {summary['void_depth_mm']:.1f} mm, height {summary['void_height_mm']:.1f} mm "
                    f"at P > {summary.get('void_level_percent')} % (best-matched level)")
+    for i, p in enumerate(summary.get("plateaus", []), start=1):
+        d, h = p.get("void_depth_mm_p50"), p.get("void_height_mm_p50")
+        size = f"depth {d:.1f} mm, height {h:.1f} mm at P > 50 %" if d is not None and h is not None else "no void at P > 50 %"
+        click.echo(f"plateau {i}: {p['velocity_m_s']:g} m/s {p['direction']}, {p['window_s'][0]:g}-{p['window_s'][1]:g} s: {size}")
     if not summary.get("settled", True):
         click.echo("warning: the bed did not come to rest within settle.max_time", err=True)
     for p in summary.get("pictures", []):
