@@ -110,8 +110,9 @@ def loop_figure(rows: list[dict], path: Path, *, title: str = "") -> Path | None
     branches = _branches(rows)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=120, sharex=True)
     for ax, q, label in ((axes[0], "depth", "void depth (mm)"), (axes[1], "height", "void height (mm)")):
-        for key, what, line, marker in ((f"void_{q}_mm_p50", "P > 50 %", "-", dict(marker="o")),
-                                        (f"void_{q}_mm_best", "best level", ":", dict(marker="s", mfc="none"))):
+        # the filled P > 50 % dot drawn inside the hollow best-level square where the two agree
+        for key, what, line, marker in ((f"void_{q}_mm_p50", "P > 50 %", "-", dict(marker="o", ms=5, zorder=3)),
+                                        (f"void_{q}_mm_best", "best level", ":", dict(marker="s", ms=9, mfc="none"))):
             pts = [(r, b) for r, b in zip(rows, branches) if r.get(key) is not None]
             for (r0, _), (r1, b) in zip(pts, pts[1:]):
                 ax.plot([r0["velocity_m_s"], r1["velocity_m_s"]], [r0[key], r1[key]], linestyle=line,
