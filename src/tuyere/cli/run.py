@@ -61,14 +61,14 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
     _report(summary, run_dir, as_json)
 
 
-def _report(summary: dict, run_dir: Path, as_json: bool) -> None:
+def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True) -> None:
     if as_json:
         click.echo(json.dumps({"run_dir": str(run_dir), **summary}))
         return
     click.echo(runner.summary_line(summary))
-    if "void_depth_mm" in summary and summary.get("void_level_percent") is None:
+    if void and "void_depth_mm" in summary and summary.get("void_level_percent") is None:
         click.echo("void: none (no frame shows a white region at the tuyere tip)")
-    elif "void_depth_mm" in summary:
+    elif void and "void_depth_mm" in summary:
         click.echo(f"void: depth {summary['void_depth_mm']:.1f} mm, height {summary['void_height_mm']:.1f} mm "
                    f"at P > {summary.get('void_level_percent')} % (best-matched level)")
     if not summary.get("settled", True):
@@ -82,12 +82,59 @@ def _report(summary: dict, run_dir: Path, as_json: bool) -> None:
 @click.option("--out", type=click.Path(file_okay=False), help="Run directory (default: a new folder under ./runs/).")
 @quiet_option
 def demo(out, quiet):
-    """Run the small `tiny` case end to end (settle, blast, void) and print where its pictures are."""
-    c = load_case("tiny")
+    """Blow a raceway into the small `tiny` bed end to end (settle, blast, void) and say whether it is closed.
+
+    The `tiny` case at 50 m/s for 1 s, the void measured over 0.5-1 s, the
+    view framed to show the bed's surface (tuyere.demo).
+    """
+    from tuyere.demo import demo_case, raceway_closure
+    from tuyere.particles import bed_statistics
+
+    c = demo_case()
     run_dir = runner.start_run(c, out, mode="blast")
-    click.echo(f"demo: {c.particles.count} particles, {c.blast.velocity:g} m/s blast for {c.time.end:g} s, into {run_dir}")
+    click.echo(f"demo: {c.name}, {c.particles.count} particles, {c.blast.velocity:g} m/s blast for "
+               f"{c.time.end:g} s, into {run_dir}")
+    bed = runner.cached_settled_bed(c, quiet=quiet, fallback=RunDir(run_dir).settle_dir)
+    c = demo_case(bed_statistics(bed, c)["bed_height_m"])  # the view framed above the settled surface
+    RunDir(run_dir).write_case(c)
     summary = runner.blast_case(c, run_dir, quiet=quiet)
-    _report(summary, run_dir, False)
+    _report(summary, run_dir, False, void=False)
+    for line in demo_lines(summary, raceway_closure(run_dir)):
+        click.echo(line)
+
+
+def _interval(summary: dict, key: str):
+    """The summary's 95 % interval ``KEY_ci95`` as (lo, hi), or None when it has none."""
+    ci = summary.get(f"{key}_ci95")
+    return None if ci is None or len(ci) != 2 or None in ci else (float(ci[0]), float(ci[1]))
+
+
+def _with_interval(summary: dict, key: str) -> str:
+    """``D mm [lo, hi]`` with the summary's 95 % interval of ``key``, or ``D mm`` without one."""
+    ci = _interval(summary, key)
+    text = f"{summary[key]:.1f} mm"
+    return text if ci is None else f"{text} [{ci[0]:.1f}, {ci[1]:.1f}]"
+
+
+def demo_lines(summary: dict, closure: dict) -> list[str]:
+    """The demo's closing lines: the void with its interval, then whether it is a closed raceway."""
+    t0, t1 = closure["window_s"]
+    if summary.get("void_level_percent") is None:
+        lines = [f"void: none over {t0:g}-{t1:g} s (no frame shows a white region at the tuyere tip)"]
+    else:
+        ci = " (95 % intervals)" if _interval(summary, "void_depth_mm") or _interval(summary, "void_height_mm") else ""
+        lines = [f"void at P > {summary['void_level_percent']} % (best-matched level), {t0:g}-{t1:g} s: "
+                 f"depth {_with_interval(summary, 'void_depth_mm')}, "
+                 f"height {_with_interval(summary, 'void_height_mm')}{ci}"]
+    if closure["closed"]:
+        lines.append(f"a closed raceway: its top lies {1000 * closure['cover_m']:.0f} mm "
+                     f"({closure['cover_diameters']:.1f} particle diameters) under the bed surface, which rose "
+                     f"{1000 * closure['surface_rise_m']:.0f} mm (the void's own volume: "
+                     f"{1000 * closure['void_rise_m']:.0f} mm) and moved {1000 * closure['surface_drift_m']:.0f} mm "
+                     "over the window")
+    else:
+        lines.append("not a closed raceway: " + "; ".join(closure["failed"]))
+    return lines
 
 
 @click.command("dem")

@@ -31,6 +31,14 @@ among the components by one of two rules (`VOID_RULES`):
     lies nearer the mouth than its own size; a missing particle or a
     bubble farther off than that is not.
 
+The **free board** -- a component that touches the top edge and both side
+edges of the image, the white band above the bed in a view that shows the
+bed's surface -- is never reported as the largest region in front of the tip
+(`VoidPick.largest`): it is the space above the bed, not a raceway the seed
+missed. (It is counted like any component: seeded, it is a void open to the
+surface; the mouth rule's allowance would need a band wider than its gap
+to the tip.)
+
 The same rule is applied to each frame's binary image, so that the per-frame
 voids the levels are scored against are defined the same way.
 
@@ -119,7 +127,8 @@ class VoidPick:
         or 'none'.
     largest : ndarray of bool, shape (H, W), or None
         The largest component (pixel count) that reaches in front of the tip,
-        counted or not; None when none does or when it was not asked for.
+        counted or not, the free board aside (module docstring); None when
+        none does or when it was not asked for.
     largest_gap_px, largest_radius_px : float or None
         Its gap and equivalent radius ``sqrt(pixels / pi)``, px.
     """
@@ -176,8 +185,10 @@ def pick_void(opened, tip, *, seed_radius: float, rule: str = "mouth", largest: 
     region = np.concatenate([[False], counted])[labels]
     kind = "+".join(k for k, found in (("tip", seeded.any()), ("lifted", (counted & ~seeded).any())) if found)
     pick = dict(region=region, gap_px=float(gap[counted].min()) if counted.any() else None, kind=kind or "none")
-    if largest and ahead.any():
-        i = int(np.argmax(np.where(ahead, radius, -1.0)))
+    # the free board: a component whose bounding box (so the component itself) meets the top and both sides
+    candidate = ahead & ~np.array([rs.start == 0 and cs.start == 0 and cs.stop == w for rs, cs in boxes])
+    if largest and candidate.any():
+        i = int(np.argmax(np.where(candidate, radius, -1.0)))
         pick.update(largest=labels == i + 1, largest_gap_px=float(gap[i]), largest_radius_px=float(radius[i]))
     return VoidPick(**pick)
 
