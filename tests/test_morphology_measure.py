@@ -209,3 +209,25 @@ def test_mouth_rule_keeps_the_tip_component_and_adds_the_lifted_one():
     assert pick.gap_px == 0.0 and pick.kind == "tip+lifted"
     assert (pick.largest == lifted).all()
     assert (pick_void(at_tip | lifted | far, tip, seed_radius=5.0, rule="tip").region == at_tip).all()
+
+
+def test_the_free_board_is_never_the_largest_region_in_front_of_the_tip():
+    # the white band above a bed surface at row 40 across the whole view, and a void 50 px off a tip
+    # at (20, 150) with a seed of 3 px: neither counted (the band's allowance ~50 px against its gap of 111 px)
+    tip, shape = (20.0, 150.0), (200, 200)
+    board = np.zeros(shape, bool)
+    board[:40] = True
+    cavity = _disc(shape, (60, 100), 12)
+    pick = pick_void(board | cavity, tip, seed_radius=3.0, largest=True)
+    assert not pick.region.any()
+    assert (pick.largest == cavity).all() and pick.largest_radius_px == pytest.approx(np.sqrt(cavity.sum() / np.pi))
+    # a band that stops short of one side (a bed heaped against the right wall) is a region like any other
+    heap = board.copy()
+    heap[:, 190:] = False
+    assert (pick_void(heap | cavity, tip, seed_radius=3.0, largest=True).largest == heap).all()
+    # seeded, the band is counted: a void open to the surface (and still not the largest uncounted region)
+    chimney = board.copy()
+    chimney[40:151, 15:26] = True
+    pick = pick_void(chimney | cavity, tip, seed_radius=3.0, largest=True)
+    assert (pick.region == chimney).all() and pick.kind == "tip"
+    assert (pick.largest == cavity).all()

@@ -162,11 +162,12 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
     if top is None:
         failed.append(f"no void at P > {level:g} %")
     elif top > view.y1 - 1.5 * view.dy:
-        failed.append(f"the void reaches the view's top (y = {view.y1:.3f} m): the view cuts it")
+        failed.append(f"the void reaches the view's top (y = {view.y1:.3f} m): open to the free board "
+                      "above the bed, or cut by the view")
     elif out["cover_diameters"] < COVER_MIN_DIAMETERS:
         failed.append(f"the void's top is {out['cover_diameters']:.1f} diameters under the surface "
                       f"(at least {COVER_MIN_DIAMETERS:g} expected)")
-    if abs(out["lift_diameters"]) > LIFT_MAX_DIAMETERS:
+    if out["lift_diameters"] > LIFT_MAX_DIAMETERS:  # a rise below the void's volume: the bed packed closer
         failed.append(f"the surface rose {1000 * rise:.0f} mm, {out['lift_diameters']:.1f} diameters more than "
                       f"the void's own volume ({1000 * void_rise:.0f} mm): the bed was lifted")
     if out["drift_diameters"] > DRIFT_MAX_DIAMETERS:
