@@ -4,7 +4,7 @@ closed under an intact bed surface.
 **The case** is the `tiny` preset, its bed and its settle untouched (so the
 demo shares tiny's cached settled bed), with `DEMO_OVERRIDES`: a 50 m/s blast
 for 1 s, the void measured over 0.5-1 s, and a view framed to show the bed's
-surface (`framing`). Why 50 m/s (docs/results.md, "The demo"): tiny's bed
+surface (`framing`). Why 50 m/s (docs/validation.md, "`tuyere demo`"): tiny's bed
 (1 850 spheres of 20 mm, settled to 0.564 m at solid fraction 0.534) reaches
 Ergun's minimum fluidisation when the blast, spread over the slot's
 0.6 x 0.0443 m, equals U_mf = 3.95 m/s, i.e. at 53.5 m/s in the 44.3 mm tip
@@ -128,6 +128,7 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
     from tuyere.runner import analyse_run
 
     run_dir = Path(run_dir)
+    res = analyse_run(run_dir, levels=[level])  # CaseError for a folder without a run or frames in the window
     case = load_case(RunDir(run_dir).case_file, force=True)
     d = case.particles.diameter
     t0, t1 = case.morphology.window
@@ -140,7 +141,6 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
     surface = float(np.median(heights))
     drift = abs(float(np.median(heights[len(heights) - half:]) - np.median(heights[:half]))) if half else 0.0
 
-    res = analyse_run(run_dir, levels=[level])
     void = res.voids[level_label(level)]
     area_mm2 = float(np.count_nonzero(void)) * res.mm_per_px ** 2
     view = View.from_case(case)

@@ -36,8 +36,8 @@ edges of the image, the white band above the bed in a view that shows the
 bed's surface -- is never reported as the largest region in front of the tip
 (`VoidPick.largest`): it is the space above the bed, not a raceway the seed
 missed. (It is counted like any component: seeded, it is a void open to the
-surface; the mouth rule's allowance would need a band wider than its gap
-to the tip.)
+surface; by the mouth rule only if its equivalent radius reached its gap to
+the tip less the seed.)
 
 The same rule is applied to each frame's binary image, so that the per-frame
 voids the levels are scored against are defined the same way.
