@@ -378,7 +378,7 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
 
 def analyse_run(run_dir, *, window=None, levels=None, pore_radius_px: float | None = None,
                 camera: str | None = None, slab: float | None = None, workers: int | None = None,
-                **kwargs):
+                stability: bool = True, **kwargs):
     """`tuyere.morphology.analyse` on the particle snapshots of a run directory, rendered first.
 
     Parameters
@@ -396,6 +396,9 @@ def analyse_run(run_dir, *, window=None, levels=None, pore_radius_px: float | No
     slab : float, optional
         The front camera's slab, m; default the case's ``morphology.slab``,
         else one largest sphere diameter.
+    stability : bool
+        Also render the snapshots before the window and measure the void in
+        windows as long as this one starting at each of them (``stable_from_s``).
     **kwargs
         Passed to `analyse`; ``seed_radius_px`` None or absent is `run_seed_radius` in px.
 
@@ -435,8 +438,13 @@ def analyse_run(run_dir, *, window=None, levels=None, pore_radius_px: float | No
     tip = tuyere_tip_pixel(case, view)
     if pore_radius_px is None:
         pore_radius_px = 1000.0 * case.particles.radius_min / mm
-    loaders = [(lambda p=p: render_snapshot(read_particle_snapshot(p), case, view=view, slab=z_slab))
-               for _, p in chosen]
+    def loader(p):
+        return lambda: render_snapshot(read_particle_snapshot(p), case, view=view, slab=z_slab)
+
+    loaders = [loader(p) for _, p in chosen]
+    earlier = [(t, p) for t, p in zip(times, snaps) if t < t0 - eps] if stability else []
+    if earlier:
+        kwargs.update(history=[loader(p) for _, p in earlier], history_times=[t for t, _ in earlier])
     if kwargs.get("seed_radius_px") is None:
         kwargs["seed_radius_px"] = max(default_seed_radius(pore_radius_px), 1000.0 * run_seed_radius(case) / mm)
     res = analyse(loaders, mm_per_px=mm, tip=tip,
@@ -475,7 +483,13 @@ def summary_fields(res, written=()) -> dict:
     p50 = res.levels.get("50")
     if p50 is not None:
         out.update(void_depth_mm_p50=_finite(p50.size.depth_mm), void_height_mm_p50=_finite(p50.size.height_mm),
-                   void_region_p50=p50.region)
+                   void_area_mm2_p50=_finite(p50.size.area_mm2), void_region_p50=p50.region)
+        # the P > 50 % void's 95 % intervals (block bootstrap over the frames)
+        d = p50.to_dict()
+        out.update(void_depth_mm_ci95=d["depth_mm_ci95"], void_height_mm_ci95=d["height_mm_ci95"],
+                   void_area_mm2_ci95=d["area_mm2_ci95"], void_h_over_d_ci95=d["h_over_d_ci95"],
+                   void_stable_from_s=d["stable_from_s"])
+    out["void_autocorrelation_frames"] = _finite(res.autocorrelation_frames)
     out["void_warnings"] = res.warnings
     out["morphology_figures"] = [str(w) for w in written if str(w).endswith(".png")]
     return out

@@ -15,6 +15,7 @@ import click
 from tuyere.cli.options import json_option
 from tuyere.errors import CaseError
 from tuyere.io.rundir import RunDir
+from tuyere.morphology.uncertainty import DEFAULT_REPLICATES
 
 
 def _parse_tip(text: str) -> tuple[float, float]:
@@ -53,6 +54,16 @@ def _is_run_dir(path: Path) -> bool:
     return RunDir(path).case_file.is_file()
 
 
+def _with_interval(value, interval, digits: int) -> str:
+    """``283.0 [276.3, 291.9]``; '-' for no value."""
+    if value is None:
+        return "-"
+    text = f"{value:.{digits}f}"
+    if interval is not None:
+        text += f" [{interval[0]:.{digits}f}, {interval[1]:.{digits}f}]"
+    return text
+
+
 def _print_table(res, out_dir: Path) -> None:
     seed = f"void within {res.seed_radius_px * res.mm_per_px:.4g} mm of the tip"
     if res.void_rule == "mouth":
@@ -63,16 +74,35 @@ def _print_table(res, out_dir: Path) -> None:
                   else f", camera: front wall, spheres within {res.camera['slab_mm']:.4g} mm of it")
     click.echo(f"{res.n_frames} frames, {res.mm_per_px:.4g} mm/px, tip at col {res.tip[0]:.1f}, row {res.tip[1]:.1f}, "
                f"pores excluded below a radius of {res.pore_radius_px:.3g} px, {seed}{camera}")
-    click.echo(f"{'level':>12s} {'depth mm':>9s} {'height mm':>9s} {'area mm2':>10s} {'H/D':>6s} {'mean IoU':>8s} "
-               f"{'region':>16s}")
+    ci = res.bootstrap is not None
+    widths = (22, 22, 22, 18) if ci else (9, 9, 10, 6)
+    heads = ("depth mm", "height mm", "area mm2", "H/D")
+    click.echo(f"{'level':>12s} " + " ".join(f"{h:>{w}s}" for h, w in zip(heads, widths))
+               + f" {'mean IoU':>8s} {'region':>16s}")
     for key, lv in res.levels.items():
         s = lv.size
-        hd = "-" if s.aspect is None else f"{s.aspect:.2f}"
+        cells = [_with_interval(v, (lv.ci95 or {}).get(k), d)
+                 for v, k, d in ((s.depth_mm, "depth_mm", 1), (s.height_mm, "height_mm", 1),
+                                 (s.area_mm2, "area_mm2", 0), (s.aspect, "h_over_d", 2))]
         mi = "-" if lv.mean_iou is None else f"{lv.mean_iou:.3f}"
         region = f"lifted, {lv.gap_mm:.1f} mm" if lv.region == "lifted" else lv.region
         mark = "  <- best" if res.best_level is not None and lv.level == res.best_level else ""
-        click.echo(f"{lv.rule:>12s} {s.depth_mm:9.1f} {s.height_mm:9.1f} {s.area_mm2:10.0f} {hd:>6s} {mi:>8s} "
-                   f"{region:>16s}{mark}")
+        click.echo(f"{lv.rule:>12s} " + " ".join(f"{c:>{w}s}" for c, w in zip(cells, widths))
+                   + f" {mi:>8s} {region:>16s}{mark}")
+    if ci:
+        b, tau = res.bootstrap, res.autocorrelation_frames
+        click.echo(f"[low, high]: 95 % intervals, circular block bootstrap of {b['replicates']} replicates in blocks "
+                   f"of {b['block_frames']} frames (the void area's autocorrelation time is {tau:.2f} frames: "
+                   f"{res.n_frames / tau:.1f} independent frames of {res.n_frames})")
+    p50 = res.levels.get("50")
+    if res.stability is not None and p50 is not None:
+        n = res.stability["window_frames"]
+        if p50.stable_from_s is None:
+            click.echo("P > 50 %: no stable start (the window's own depth or height lies outside its interval)")
+        else:
+            click.echo(f"P > 50 %: dynamically stable from t = {p50.stable_from_s:.3g} s (every window of {n} frames "
+                       "starting there or later agrees with this one: depth and height within sqrt(2) x the "
+                       "intervals)")
     for warning in res.warnings:
         click.echo(f"warning: {warning}")
     d = res.to_dict()
@@ -106,9 +136,14 @@ def _print_table(res, out_dir: Path) -> None:
               "the front wall (z = 0) [the case's morphology.slab, else one largest diameter].")
 @click.option("--out", type=click.Path(file_okay=False), help="Output folder [RUN_DIR/morphology, or ./morphology for images].")
 @click.option("--no-figures", is_flag=True, help="Skip the figures (JSON, CSV and the probability map data only).")
+@click.option("--replicates", type=int, default=DEFAULT_REPLICATES, show_default=True,
+              help="Replicates of the block bootstrap over the frames that gives the 95 % intervals (0: none).")
+@click.option("--block", type=int, help="Frames per bootstrap block [the void area's autocorrelation time].")
+@click.option("--no-stability", is_flag=True, help="Runs: do not measure the void in windows starting at the "
+              "snapshots before the window (stable_from_s).")
 @json_option
 def morph(inputs, mm_per_px, tip, levels, window, particle_radius_mm, seed_radius_mm, void_rule, camera, slab_mm, out,
-          no_figures, as_json):
+          no_figures, replicates, block, no_stability, as_json):
     """The void from many frames: tuyere morph RUN_DIR, or tuyere morph IMAGE... --mm-per-px S --tip COL,ROW.
 
     Each frame is binarised (ITU-R 601 gray, Otsu, white = void); the white
@@ -128,6 +163,11 @@ def morph(inputs, mm_per_px, tip, levels, window, particle_radius_mm, seed_radiu
         raise CaseError(f"--seed-radius-mm {seed_radius_mm}: a distance in mm >= 0 expected")
     if slab_mm is not None and not (slab_mm > 0 and math.isfinite(slab_mm)):
         raise CaseError(f"--slab-mm {slab_mm}: a positive thickness in mm expected")
+    if replicates < 0:
+        raise CaseError(f"--replicates {replicates}: 0 (no intervals) or more expected, e.g. 1000")
+    if block is not None and block < 1:
+        raise CaseError(f"--block {block}: at least 1 frame expected")
+    boot = dict(replicates=replicates, block=block)
     lv = parse_levels(levels) if levels is not None else None
     if len(paths) == 1 and _is_run_dir(paths[0]):
         run_dir = paths[0]
@@ -145,7 +185,8 @@ def morph(inputs, mm_per_px, tip, levels, window, particle_radius_mm, seed_radiu
         seed = None if seed_radius_mm is None else seed_radius_mm / mm
         res, out_dir = morph_run(run_dir, out_dir=out, figures=not no_figures, window=window, levels=lv,
                                  pore_radius_px=pore, seed_radius_px=seed, void_rule=void_rule, camera=camera,
-                                 slab=None if slab_mm is None else slab_mm / 1000)
+                                 slab=None if slab_mm is None else slab_mm / 1000, stability=not no_stability,
+                                 **boot)
     else:
         if window is not None:
             raise CaseError("--window T0:T1 applies to run directories; for images pass the frames of the window")
@@ -168,7 +209,7 @@ def morph(inputs, mm_per_px, tip, levels, window, particle_radius_mm, seed_radiu
         seed = None if seed_radius_mm is None else seed_radius_mm / mm_per_px
         res = analyse_images(paths, mm_per_px=mm_per_px, tip=_parse_tip(tip),
                              levels=DEFAULT_LEVELS if lv is None else lv, pore_radius_px=pore,
-                             seed_radius_px=seed, void_rule=void_rule, keep_frames=not no_figures)
+                             seed_radius_px=seed, void_rule=void_rule, keep_frames=not no_figures, **boot)
         out_dir = Path(out) if out else Path("morphology")
         import matplotlib
 

@@ -216,3 +216,268 @@ def flood(mask, seed_rows, seed_cols, eight):
                     stack[top] = rr * w + cc
                     top += 1
     return seen
+
+
+
+@nb.njit(**_JIT)
+def _grey_erode(src, half_widths, out):
+    """``out[r, c]`` = min of ``src`` over the disc at (r, c), pixels beyond the image skipped.
+
+    The disc's row ``dy`` spans ``|dx| <= half_widths[dy + R]``. Row minima
+    for every half width ``hh`` come from ``hh - 1`` by one step left and
+    right; the disc's minimum is then the minimum over its rows. Outside
+    the image counts as +inf: white at every level, as in `erode_disc`.
+    """
+    h, w = src.shape
+    rad = (half_widths.shape[0] - 1) // 2
+    widest = 0
+    for k in range(half_widths.shape[0]):
+        widest = max(widest, half_widths[k])
+    rows = np.empty((widest + 1, h, w), dtype=src.dtype)
+    rows[0] = src
+    for hh in range(1, widest + 1):
+        for r in range(h):
+            p = rows[hh - 1, r]
+            q = rows[hh, r]
+            if w == 1:
+                q[0] = p[0]
+                continue
+            q[0] = min(p[0], p[1])
+            q[w - 1] = min(p[w - 2], p[w - 1])
+            for c in range(1, w - 1):
+                q[c] = min(min(p[c - 1], p[c]), p[c + 1])
+    out[:] = src
+    for k in range(-rad, rad + 1):
+        hk = rows[half_widths[k + rad]]
+        for r in range(max(0, -k), min(h, h - k)):
+            a = hk[r + k]
+            d = out[r]
+            for c in range(w):
+                d[c] = min(d[c], a[c])
+
+
+@nb.njit(**_JIT)
+def _grey_dilate(src, half_widths, out):
+    """`_grey_erode` with the maximum; outside the image counts as -inf (black, as in `dilate_disc`)."""
+    h, w = src.shape
+    rad = (half_widths.shape[0] - 1) // 2
+    widest = 0
+    for k in range(half_widths.shape[0]):
+        widest = max(widest, half_widths[k])
+    rows = np.empty((widest + 1, h, w), dtype=src.dtype)
+    rows[0] = src
+    for hh in range(1, widest + 1):
+        for r in range(h):
+            p = rows[hh - 1, r]
+            q = rows[hh, r]
+            if w == 1:
+                q[0] = p[0]
+                continue
+            q[0] = max(p[0], p[1])
+            q[w - 1] = max(p[w - 2], p[w - 1])
+            for c in range(1, w - 1):
+                q[c] = max(max(p[c - 1], p[c]), p[c + 1])
+    out[:] = src
+    for k in range(-rad, rad + 1):
+        hk = rows[half_widths[k + rad]]
+        for r in range(max(0, -k), min(h, h - k)):
+            a = hk[r + k]
+            d = out[r]
+            for c in range(w):
+                d[c] = max(d[c], a[c])
+
+
+@nb.njit(**_JIT)
+def grey_open_disc(counts, half_widths, out):
+    """Grey opening of ``counts`` by the disc: ``counts >= k`` opened = ``out >= k`` for every k >= 1.
+
+    A flat opening commutes with thresholds, so this is `erode_disc` then
+    `dilate_disc` of every level's mask at once (outside the image white for
+    the erosion, black for the dilation, as there).
+    """
+    eroded = np.empty_like(counts)
+    _grey_erode(counts, half_widths, eroded)
+    _grey_dilate(eroded, half_widths, out)
+
+
+@nb.njit(**_JIT)
+def _find(parent, i):
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:       # path compression
+        nxt = parent[i]
+        parent[i] = root
+        i = nxt
+    return root
+
+
+@nb.njit(**_JIT)
+def _union(parent, a, b):
+    ra = _find(parent, a)
+    rb = _find(parent, b)
+    if ra != rb:
+        if ra < rb:
+            parent[rb] = ra
+        else:
+            parent[ra] = rb
+
+
+@nb.njit(**_JIT)
+def _run_gap2(r, a, b, row0, col0, tip_col, tip_row):
+    """Smallest squared distance from the tip to the pixel centres of row ``r``, cols ``a..b`` (crop)."""
+    dy = float(r + row0) - tip_row
+    best = np.inf
+    fl = int(math.floor(tip_col)) - col0
+    for c in (a, b, fl, fl + 1):
+        if a <= c <= b:
+            dx = float(c + col0) - tip_col
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+    return best
+
+
+@nb.njit(**_JIT)
+def level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radius, seed2, mouth, out):
+    """Size of the void of ``opened >= k`` for every k of ``thresholds``, by `measure.pick_void`'s rules.
+
+    ``opened`` (h, w) is a grey-opened count map of the crop whose top-left
+    pixel is (``row0``, ``col0``) of the image. Per threshold, on the mask's
+    row runs: white runs joined 8-connected and black runs 4-connected
+    (union-find); a black component that does not reach the crop's edge is
+    a hole, filled: it joins the white runs on either side of each of its
+    runs (the component that encloses it, and the islands inside it); a component
+    counts when its nearest pixel centre (holes included) is within
+    ``seed_radius`` of the tip (``gap**2 <= seed2``), or, with ``mouth``,
+    when it also reaches right of the tip column and ``gap <= seed_radius +
+    sqrt(pixels / pi)``. Writes ``out[j]`` = (pixels, max col, min row, max
+    row) of the counted pixels, image coordinates; pixels 0 when none counts.
+    """
+    h, w = opened.shape
+    cap = h * (w + 1)
+    start = np.empty(cap, np.int64)
+    end = np.empty(cap, np.int64)
+    row = np.empty(cap, np.int64)
+    white = np.empty(cap, np.bool_)
+    parent = np.empty(cap, np.int64)
+    first = np.empty(h + 1, np.int64)
+    border = np.empty(cap, np.bool_)
+    size = np.empty(cap, np.int64)
+    gap2 = np.empty(cap, np.float64)
+    cmax = np.empty(cap, np.int64)
+    rmin = np.empty(cap, np.int64)
+    rmax = np.empty(cap, np.int64)
+    for j in range(thresholds.shape[0]):
+        k = thresholds[j]
+        # row runs, alternating in colour
+        n = 0
+        for r in range(h):
+            first[r] = n
+            line = opened[r]
+            c = 0
+            while c < w:
+                colour = line[c] >= k
+                c0 = c
+                while c < w and (line[c] >= k) == colour:
+                    c += 1
+                start[n] = c0
+                end[n] = c - 1
+                row[n] = r
+                white[n] = colour
+                parent[n] = n
+                n += 1
+        first[h] = n
+        # join runs of adjacent rows: white 8-connected, black 4-connected
+        for r in range(1, h):
+            p = first[r - 1]
+            for i in range(first[r], first[r + 1]):
+                while p < first[r] and end[p] < start[i] - 1:
+                    p += 1
+                q = p
+                while q < first[r] and start[q] <= end[i] + 1:
+                    if white[q] == white[i]:
+                        if white[i] or (start[q] <= end[i] and end[q] >= start[i]):
+                            _union(parent, i, q)
+                    q += 1
+        for i in range(n):
+            border[i] = False
+            size[i] = 0
+            gap2[i] = np.inf
+            cmax[i] = -1
+            rmin[i] = h
+            rmax[i] = -1
+        for i in range(n):
+            if not white[i] and (row[i] == 0 or row[i] == h - 1 or start[i] == 0 or end[i] == w - 1):
+                border[_find(parent, i)] = True
+        # filling a hole joins the white on both sides of each of its runs: the component that
+        # encloses it and the islands inside it
+        for i in range(n):
+            if not white[i] and not border[_find(parent, i)]:
+                _union(parent, i - 1, i + 1)
+        # statistics per white component; a hole's runs go to the white run on their left
+        for i in range(n):
+            if white[i]:
+                root = _find(parent, i)
+            elif border[_find(parent, i)]:
+                continue
+            else:
+                root = _find(parent, i - 1)
+            size[root] += end[i] - start[i] + 1
+            g = _run_gap2(row[i], start[i], end[i], row0, col0, tip_col, tip_row)
+            if g < gap2[root]:
+                gap2[root] = g
+            cmax[root] = max(cmax[root], end[i])
+            rmin[root] = min(rmin[root], row[i])
+            rmax[root] = max(rmax[root], row[i])
+        pixels = 0
+        max_col = -1
+        min_row = h + row0
+        max_row = -1
+        for i in range(n):
+            if not white[i] or parent[i] != i:
+                continue
+            counted = gap2[i] <= seed2
+            if not counted and mouth and float(cmax[i] + col0) > tip_col:
+                counted = math.sqrt(gap2[i]) <= seed_radius + math.sqrt(size[i] / math.pi)
+            if counted:
+                pixels += size[i]
+                max_col = max(max_col, cmax[i] + col0)
+                min_row = min(min_row, rmin[i] + row0)
+                max_row = max(max_row, rmax[i] + row0)
+        out[j, 0] = pixels
+        out[j, 1] = max_col
+        out[j, 2] = min_row
+        out[j, 3] = max_row
+
+
+@nb.njit(**_JIT)
+def bootstrap_void_sizes(white, weights, thresholds, half_widths, open_px, row0, col0, tip_col, tip_row,
+                         seed_radius, seed2, mouth, out):
+    """`level_void_sizes` of the weighted count map of every replicate.
+
+    ``white`` (N, h, w) uint8 holds the frames' white masks in the crop,
+    ``weights`` (B, N) how often each frame is drawn in each replicate;
+    replicate ``b``'s counts are ``sum_t weights[b, t] * white[t]`` (int16:
+    N below 32768), opened by the disc (``open_px`` False: a radius below
+    1 px, no opening). Writes ``out[b]`` (L, 4).
+    """
+    nf, h, w = white.shape
+    counts = np.empty((h, w), dtype=np.int16)
+    opened = np.empty((h, w), dtype=np.int16)
+    for b in range(weights.shape[0]):
+        counts[:] = 0
+        for t in range(nf):
+            wt = np.int16(weights[b, t])
+            if wt == 0:
+                continue
+            for r in range(h):
+                src = white[t, r]
+                dst = counts[r]
+                for c in range(w):
+                    dst[c] += wt * src[c]
+        if open_px:
+            grey_open_disc(counts, half_widths, opened)
+        else:
+            opened[:] = counts
+        level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radius, seed2, mouth, out[b])

@@ -37,12 +37,29 @@ from tuyere.morphology.measure import (
     region_map,
     void_region,
 )
-from tuyere.morphology.probability import level_label, level_mask, level_rule
+from tuyere.morphology.probability import level_label, level_mask, level_rule, min_count
+from tuyere.morphology.uncertainty import (
+    BOOTSTRAP_SEED,
+    DEFAULT_REPLICATES,
+    autocorrelation,
+    autocorrelation_time,
+    bartlett_scale,
+    block_length,
+    block_weights,
+    level_sizes,
+    percentile_interval,
+    replicate_sizes,
+    sizes_mm,
+    stable_from,
+    two_window_band,
+)
 
 #: The paper's levels, percent: P > 0, 20, 40, 50, 60, 80 % and P = 100 %.
 DEFAULT_LEVELS = (0.0, 20.0, 40.0, 50.0, 60.0, 80.0, 100.0)
 #: Directions of the boundary fluctuation, degrees from +x, counter-clockwise.
 DEFAULT_ANGLES = tuple(float(a) for a in range(-180, 180, 5))
+#: The quantities that get a 95 % interval (`LevelResult.ci95`).
+CI_KEYS = ("depth_mm", "height_mm", "area_mm2", "h_over_d")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".gif")
 
 
@@ -56,6 +73,12 @@ def _num(x):
         return None
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def _interval(ci: dict | None, key: str):
+    """``[low, high]`` of ``ci[key]`` as JSON, or None."""
+    v = None if ci is None else ci.get(key)
+    return None if v is None else [_num(v[0]), _num(v[1])]
 
 
 def _level_value(level: float):
@@ -90,6 +113,18 @@ class LevelResult:
         Set when that region is not counted, is larger than the void and has
         the area of four particles or more (more than a pore or a missing
         particle).
+    ci95 : dict or None
+        95 % intervals ``(low, high)`` of 'depth_mm', 'height_mm', 'area_mm2'
+        and 'h_over_d' (None where a replicate has no depth) from the block
+        bootstrap over the frames (`tuyere.morphology.uncertainty`); None
+        without a bootstrap.
+    replicates : dict or None
+        The replicates behind them: arrays of shape (B,) under the same keys.
+    stable_from_s : float or None
+        The earliest start from which every window as long as the analysis
+        window gives a depth and height that agree with this one's
+        (`tuyere.morphology.uncertainty.stable_from`); None without frames
+        before the window, or when no start does.
     """
 
     level: float
@@ -100,6 +135,9 @@ class LevelResult:
     gap_mm: float | None = None
     largest: dict | None = None
     warning: str | None = None
+    ci95: dict | None = None
+    replicates: dict | None = None
+    stable_from_s: float | None = None
 
     @property
     def mean_iou(self) -> float | None:
@@ -122,6 +160,9 @@ class LevelResult:
         d["region"] = self.region
         d["gap_mm"] = _num(self.gap_mm)
         d["largest_in_front"] = self.largest
+        for key in CI_KEYS:
+            d[f"{key}_ci95"] = _interval(self.ci95, key)
+        d["stable_from_s"] = _num(self.stable_from_s)
         return d
 
 
@@ -169,6 +210,19 @@ class MorphologyResult:
     camera : dict or None
         For runs: ``{"kind": "projection" | "front", "slab_mm": ...}``
         (`tuyere.morphology.render.render_snapshot`).
+    autocorrelation_frames : float or None
+        Integrated autocorrelation time of the frames' void area, frames
+        (`tuyere.morphology.uncertainty.autocorrelation_time`).
+    bootstrap : dict or None
+        How the intervals were made: replicates, block_frames, seed,
+        scale (the Bartlett factor g), window (Sokal's M); None without.
+    stability : dict or None
+        The void in windows of the window's length (``window_frames``)
+        starting at every earlier frame: ``starts_s``; per level
+        (``levels``) ``depth_mm`` and ``height_mm`` lists (the last start is
+        the window's own); per level the ``bands`` they are held to
+        (`tuyere.morphology.uncertainty.two_window_band`); None without
+        earlier frames.
     """
 
     n_frames: int
@@ -193,6 +247,9 @@ class MorphologyResult:
     example_index: int = 0
     source: str = ""
     camera: dict | None = None
+    autocorrelation_frames: float | None = None
+    bootstrap: dict | None = None
+    stability: dict | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -266,6 +323,10 @@ class MorphologyResult:
         if self.source:
             out["source"] = self.source
         out["fluctuation"] = self.fluctuation()
+        out["autocorrelation_frames"] = _num(self.autocorrelation_frames)
+        out["bootstrap"] = self.bootstrap
+        out["stable_from_s"] = _num(self.levels["50"].stable_from_s) if "50" in self.levels else None
+        out["stability"] = self.stability
         return out
 
     def to_json(self, **kwargs) -> str:
@@ -276,17 +337,25 @@ class MorphologyResult:
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(["level_percent", "rule", "depth_mm", "height_mm", "area_mm2", "aspect_h_over_d",
-                    "centroid_x_mm", "centroid_y_mm", "mean_iou", "iou_std", "best", "region", "gap_mm"])
+                    "centroid_x_mm", "centroid_y_mm", "mean_iou", "iou_std", "best", "region", "gap_mm"]
+                   + [f"{k}_ci95_{end}" for k in CI_KEYS for end in ("low", "high")] + ["stable_from_s"])
+
+        def fmt(x, digits):
+            return "" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
         for key, lv in self.levels.items():
             s = lv.size
             cx, cy = s.centroid_mm if s.centroid_mm is not None else ("", "")
+            ci = [fmt(None if (lv.ci95 or {}).get(k) is None else lv.ci95[k][end], 4 if k == "h_over_d" else 3)
+                  for k in CI_KEYS for end in (0, 1)]
             w.writerow([key, lv.rule, f"{s.depth_mm:.3f}", f"{s.height_mm:.3f}", f"{s.area_mm2:.3f}",
                         "" if s.aspect is None else f"{s.aspect:.4f}",
                         cx if cx == "" else f"{cx:.3f}", cy if cy == "" else f"{cy:.3f}",
                         "" if lv.mean_iou is None else f"{lv.mean_iou:.4f}",
                         "" if lv.iou_std is None else f"{lv.iou_std:.4f}",
                         int(self.best_level is not None and lv.level == self.best_level),
-                        lv.region, "" if lv.gap_mm is None else f"{lv.gap_mm:.3f}"])
+                        lv.region, "" if lv.gap_mm is None else f"{lv.gap_mm:.3f}"]
+                       + ci + [fmt(lv.stable_from_s, 4)])
         return buf.getvalue()
 
     def write(self, out_dir, *, figures: bool = True) -> list[Path]:
@@ -417,7 +486,9 @@ def binarize_all(frames, *, names=None, workers=None):
 
 def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius_px: float | None = None,
             seed_radius_px: float | None = None, void_rule: str = "mouth", angles_deg=DEFAULT_ANGLES, names=None,
-            times=None, workers: int | None = None, keep_frames: bool = True) -> MorphologyResult:
+            times=None, workers: int | None = None, keep_frames: bool = True,
+            replicates: int = DEFAULT_REPLICATES, block: int | None = None, bootstrap_seed: int = BOOTSTRAP_SEED,
+            history=None, history_times=None) -> MorphologyResult:
     """The probabilistic void morphology of a frame sequence.
 
     Parameters
@@ -454,6 +525,17 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         Threads for decoding and binarising (default: the CPU count, at most 8).
     keep_frames : bool
         Keep the binaries and per-frame voids in the result (for the figures).
+    replicates : int
+        Replicates of the block bootstrap that gives every level's 95 %
+        intervals (`tuyere.morphology.uncertainty`); 0 for none.
+    block : int, optional
+        Frames per block; default ``round(tau)`` of the void area.
+    bootstrap_seed : int
+        Seed of the bootstrap's generator.
+    history, history_times : sequence, optional
+        Frames before the window (as ``frames``, oldest first) and their
+        times, s: the void is then also measured in windows of as many frames
+        starting at each of them, for ``stable_from_s``.
 
     Returns
     -------
@@ -536,6 +618,33 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
     else:
         reach = np.full((n, angles.size), np.nan)
 
+    rule = dict(tip=tip, pore_radius=rho, seed_radius=seed_r, rule=void_rule)
+    areas = frame_voids.reshape(n, -1).sum(axis=1) if n else np.zeros(0)
+    tau, sokal_window = autocorrelation_time(areas)
+    bootstrap = None
+    if replicates and n >= 2:
+        if block is not None and not (isinstance(block, (int, np.integer)) and 1 <= block <= n):
+            raise CaseError(f"block {block!r}: a whole number of frames in 1..{n} expected")
+        blk = int(block) if block is not None else block_length(tau, n)
+        scale = bartlett_scale(autocorrelation(areas), blk, tau)
+        weights = block_weights(n, blk, int(replicates), np.random.default_rng(bootstrap_seed))
+        thresholds = [min_count(n, lv) for lv in level_list]
+        stats = replicate_sizes(binaries[:, rs, cs], weights, thresholds, origin=(rs.start, cs.start),
+                                workers=workers or default_workers(), **rule)
+        reps = sizes_mm(stats, tip=tip, mm_per_px=mm_per_px)
+        for j, lv in enumerate(results.values()):
+            est = {"depth_mm": lv.size.depth_mm, "height_mm": lv.size.height_mm, "area_mm2": lv.size.area_mm2,
+                   "h_over_d": lv.size.aspect}
+            lv.replicates = {k: reps[k][:, j] for k in CI_KEYS}
+            lv.ci95 = {k: percentile_interval(lv.replicates[k], est[k], scale=scale) for k in CI_KEYS}
+        bootstrap = {"replicates": int(replicates), "block_frames": blk, "seed": int(bootstrap_seed),
+                     "scale": scale, "sokal_window_frames": sokal_window,
+                     "method": "circular block bootstrap, percentile interval scaled by the Bartlett factor"}
+    stability = None
+    if history is not None and len(history) and times is not None:
+        stability = _stability(history, history_times, binaries, times, results, level_list, workers=workers,
+                               mm_per_px=mm_per_px, **rule)
+
     return MorphologyResult(
         n_frames=n, mm_per_px=float(mm_per_px), tip=tip, counts=counts, levels=results, voids=voids,
         best_level=_best_level(results), pore_radius_px=rho, seed_radius_px=seed_r, void_rule=void_rule,
@@ -545,7 +654,44 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         frame_voids=frame_voids if keep_frames else None, crop=crop,
         names=list(names) if names else [f"frame {i}" for i in range(n)], times=times,
         example=example if keep_frames else None, example_index=n // 2,
+        autocorrelation_frames=tau if n else None, bootstrap=bootstrap, stability=stability,
     )
+
+
+def _stability(history, history_times, binaries, times, results, level_list, *, workers, mm_per_px, tip,
+               pore_radius, seed_radius, rule):
+    """Every level's void in windows of the window's length at each earlier start; sets ``stable_from_s``."""
+    hist, _, _ = binarize_all(history, workers=workers)
+    if hist.shape[1:] != binaries.shape[1:]:
+        raise CaseError(f"the frames before the window are {hist.shape[2]} x {hist.shape[1]} px, the window's "
+                        f"{binaries.shape[2]} x {binaries.shape[1]} px")
+    frames = np.concatenate([hist, binaries])
+    starts = [float(t) for t in history_times] + [float(times[0])]
+    n, (n_all, h, w) = len(binaries), frames.shape
+    counts = frames.sum(axis=0, dtype=np.int32)
+    v_any = void_region(counts > 0, tip, pore_radius=pore_radius, seed_radius=seed_radius, rule=rule)
+    series = {level_label(lv): {"depth_mm": [0.0] * len(starts), "height_mm": [0.0] * len(starts)}
+              for lv in level_list}
+    if v_any.any():
+        rs, cs = _bbox(v_any, 2 * int(math.ceil(pore_radius)) + 3, (h, w))
+        cum = np.zeros((n_all + 1, rs.stop - rs.start, cs.stop - cs.start), np.int32)
+        np.cumsum(frames[:, rs, cs], axis=0, dtype=np.int32, out=cum[1:])
+        ks = [min_count(n, lv) for lv in level_list]
+        for i in range(len(starts)):        # frames i .. i + n - 1 (the window follows the history)
+            st = level_sizes(cum[i + n] - cum[i], ks, origin=(rs.start, cs.start), tip=tip,
+                             pore_radius=pore_radius, seed_radius=seed_radius, rule=rule)
+            sz = sizes_mm(st, tip=tip, mm_per_px=mm_per_px)
+            for j, lv in enumerate(level_list):
+                for q in ("depth_mm", "height_mm"):
+                    series[level_label(lv)][q][i] = float(sz[q][j])
+    bands = {}
+    for key, lv in results.items():
+        ci = lv.ci95 or {}
+        band = {q: two_window_band(getattr(lv.size, q), ci.get(q)) for q in ("depth_mm", "height_mm")}
+        lv.stable_from_s = stable_from(starts, series[key]["depth_mm"], series[key]["height_mm"],
+                                       band["depth_mm"], band["height_mm"])
+        bands[key] = {q: None if b is None else [float(b[0]), float(b[1])] for q, b in band.items()}
+    return {"starts_s": starts, "window_frames": n, "levels": series, "bands": bands}
 
 
 # ---------------------------------------------------------------- files

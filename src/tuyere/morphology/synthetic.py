@@ -18,6 +18,16 @@ the tuyere). A point ``p`` lies in the frame-``t`` void when its gauge
 
 The depth of the scaled void is ``(c + a) s`` and its height ``2 b s``.
 
+For the void's uncertainty the scales can instead follow a stationary
+Gaussian AR(1) process (`AR1Scales`): ``s_t = 1 + A x_t``, ``x_t = phi
+x_{t-1} + sqrt(1 - phi**2) e_t`` with unit variance and autocorrelation
+``phi**k``, so successive frames are correlated with the integrated
+autocorrelation time ``(1 + phi) / (1 - phi)`` frames. A pixel of gauge
+``g`` is then white with probability ``P(s >= g)``, and for infinitely many
+frames the level "P > L %" is the ellipse scaled by the quantile
+``s_L = 1 + A z_{1 - L/100}`` (`AR1Scales.level_scale`): the true mean
+boundary, which the block bootstrap's intervals must cover.
+
 A void *lifted* off the mouth by ``lift`` particle diameters keeps the bed in
 every pixel within ``lift * 2 r`` of the tuyere's mouth (the segment of the
 tip column that the tuyere's face spans), as particles over the mouth close
@@ -107,6 +117,43 @@ class BreathingVoid:
         return {"depth_px": (self.c + self.a) * s, "height_px": 2 * self.b * s, "scale": s}
 
 
+@dataclass(frozen=True)
+class AR1Scales:
+    """Scales ``s_t = 1 + amplitude x_t`` of a stationary Gaussian AR(1) ``x_t`` of unit variance.
+
+    Attributes
+    ----------
+    amplitude : float
+        Standard deviation of ``s``.
+    phi : float
+        Lag-one autocorrelation, in [0, 1).
+    """
+
+    amplitude: float
+    phi: float
+
+    @property
+    def tau(self) -> float:
+        """Integrated autocorrelation time of ``s``, frames: ``(1 + phi) / (1 - phi)``."""
+        return (1.0 + self.phi) / (1.0 - self.phi)
+
+    def sample(self, n_frames: int, rng) -> np.ndarray:
+        """``n_frames`` scales, the first drawn from the stationary distribution."""
+        e = rng.standard_normal(n_frames)
+        x = np.empty(n_frames)
+        x[0] = e[0]
+        c = np.sqrt(1.0 - self.phi ** 2)
+        for t in range(1, n_frames):
+            x[t] = self.phi * x[t - 1] + c * e[t]
+        return 1.0 + self.amplitude * x
+
+    def level_scale(self, level: float) -> float:
+        """The scale of the infinitely-many-frames answer at "P > L %" (0 < L < 100)."""
+        from scipy.stats import norm
+
+        return 1.0 + self.amplitude * float(norm.ppf(1.0 - level / 100.0))
+
+
 def triangular_bed(width, height, radius, *, gap=1.0, jitter=0.5, rng) -> np.ndarray:
     """Disc centres (col, row) of a jittered triangular packing covering the frame."""
     pitch = 2 * radius + gap
@@ -139,7 +186,7 @@ def _paint_discs(image, centres, radius, color):
 
 def breathing_void_frames(n_frames=51, *, width=640, height=480, tip=None, a=None, b=None, c=None,
                           amplitude=0.15, particle_radius=8.0, flyers=6, seed=0,
-                          void=True, gray=False, lift=0.0):
+                          void=True, gray=False, lift=0.0, scales=None):
     """A sequence of frames with a known breathing void.
 
     Parameters
@@ -169,6 +216,9 @@ def breathing_void_frames(n_frames=51, *, width=640, height=480, tip=None, a=Non
     lift : float
         Particle diameters of bed kept between the mouth and the void
         (module docstring); 0 leaves the void at the tip.
+    scales : array_like of shape (n_frames,), optional
+        ``s_t`` given (e.g. `AR1Scales.sample`) instead of the sine; the bed
+        is the same as with the sine for the same ``seed``.
 
     Returns
     -------
@@ -181,7 +231,12 @@ def breathing_void_frames(n_frames=51, *, width=640, height=480, tip=None, a=Non
     b = b or 0.22 * width
     c = c if c is not None else 0.5 * a
     phase = rng.uniform(0, 2 * np.pi)
-    scales = 1.0 + amplitude * np.sin(2 * np.pi * np.arange(n_frames) / n_frames + phase)
+    if scales is None:
+        scales = 1.0 + amplitude * np.sin(2 * np.pi * np.arange(n_frames) / n_frames + phase)
+    else:
+        scales = np.asarray(scales, float)
+        if scales.shape != (n_frames,) or np.any(scales <= 0):
+            raise ValueError(f"scales: {n_frames} positive values expected, got shape {scales.shape}")
     if not void:
         scales = np.zeros(n_frames)
     truth = BreathingVoid(width, height, (float(tip[0]), float(tip[1])), float(a), float(b), float(c),

@@ -78,14 +78,23 @@ def _monotonic(rows: list[dict], key: str) -> str:
     return "yes" if all(b >= a for a, b in zip(ys, ys[1:])) else "no"
 
 
+#: table columns shown with the P > 50 % void's 95 % interval beside the value
+WITH_INTERVAL = {"void_depth_mm_p50": "void_depth_mm_ci95", "void_height_mm_p50": "void_height_mm_ci95",
+                 "void_area_mm2_p50": "void_area_mm2_ci95", "h_over_d_p50": "void_h_over_d_ci95"}
+
+
 def _section_table(rows: list[dict]) -> str:
-    shown = [c for c in COLUMNS if c[0] not in ("run_dir",)]
+    folded = {f"{k}_{end}" for k in WITH_INTERVAL.values() for end in ("low", "high")}
+    shown = [c for c in COLUMNS if c[0] not in ("run_dir",) and c[0] not in folded]
     body = []
     for r in rows:
         cells = []
         for name, kind, _ in shown:
             v = r.get(name)
-            if name.endswith("_pct") and v is not None:
+            ci = WITH_INTERVAL.get(name)
+            if ci and v is not None and r.get(f"{ci}_low") is not None and r.get(f"{ci}_high") is not None:
+                cells.append(f"{H.fmt(v)} [{H.fmt(r[f'{ci}_low'])}, {H.fmt(r[f'{ci}_high'])}]")
+            elif name.endswith("_pct") and v is not None:
                 cls = "ok" if abs(v) <= ACCEPT_PCT else "warn"
                 cells.append(f'<span class="{cls}">{v:+.1f}</span>')
             elif name == "status":
@@ -94,6 +103,8 @@ def _section_table(rows: list[dict]) -> str:
                 cells.append(H.fmt(v))
         body.append(cells)
     legend = "".join(f"<li><code>{H.esc(n)}</code>: {H.esc(d)}</li>" for n, _, d in shown)
+    legend += ("<li>[low, high] beside a P &gt; 50 % value: its 95 % interval from a block bootstrap over the "
+               "frames (columns <code>..._ci95_low</code>, <code>..._ci95_high</code> of table.csv)</li>")
     notes = "".join(f"<li>{r['velocity_m_s']:g} m/s: {H.esc(r['_paper_note'])}</li>"
                     for r in rows if r.get("_paper_note"))
     return ("<h2>Table: ours beside the paper's</h2>"

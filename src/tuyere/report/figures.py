@@ -53,6 +53,14 @@ def depth_height_figure(rows: list[dict], path: Path, *, correlations: list[dict
             if pts:
                 x, y = zip(*pts)
                 ax.plot(x, y, label=lab, **style)
+        # the P > 50 % void's 95 % intervals as error bars
+        ci = [(r["velocity_m_s"], r[f"void_{q}_mm_p50"], r.get(f"void_{q}_mm_ci95_low"), r.get(f"void_{q}_mm_ci95_high"))
+              for r in rows if r.get(f"void_{q}_mm_p50") is not None]
+        ci = [(x, y, lo, hi) for x, y, lo, hi in ci if lo is not None and hi is not None]
+        if ci:
+            x, y, lo, hi = (np.array(v, float) for v in zip(*ci))
+            ax.errorbar(x, y, yerr=[np.maximum(y - lo, 0), np.maximum(hi - y, 0)], fmt="none", ecolor="C0",
+                        capsize=3, label="95 % interval (block bootstrap)")
         # the paper's values at every velocity it reports, run or not
         paper = [(v, p[f"{q}_mm"], p["approx"]) for v, p in sorted(PAPER_VALUES.get(case_name, {}).items())
                  if p.get(f"{q}_mm") is not None]

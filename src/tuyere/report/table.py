@@ -3,6 +3,9 @@
 A run's ``summary.json`` is read first; what it lacks is taken from
 ``RUN/morphology/morphology.json`` (levels "50" and the best level); what
 neither holds is missing (empty in CSV, null in Parquet), never guessed.
+The P > 50 % void's 95 % intervals (``void_depth_mm_ci95`` and the like in
+the summary, ``[low, high]``) become two columns each, ``..._low`` and
+``..._high``.
 """
 
 from __future__ import annotations
@@ -25,6 +28,16 @@ COLUMNS = [
     ("void_height_mm_p50", "float", "void height at P > 50 %, mm"),
     ("h_over_d_p50", "float", "height / depth at P > 50 %"),
     ("void_area_mm2_p50", "float", "void area at P > 50 %, mm2"),
+    ("void_depth_mm_ci95_low", "float", "95 % interval of the depth at P > 50 %, low end, mm"),
+    ("void_depth_mm_ci95_high", "float", "95 % interval of the depth at P > 50 %, high end, mm"),
+    ("void_height_mm_ci95_low", "float", "95 % interval of the height at P > 50 %, low end, mm"),
+    ("void_height_mm_ci95_high", "float", "95 % interval of the height at P > 50 %, high end, mm"),
+    ("void_area_mm2_ci95_low", "float", "95 % interval of the area at P > 50 %, low end, mm2"),
+    ("void_area_mm2_ci95_high", "float", "95 % interval of the area at P > 50 %, high end, mm2"),
+    ("void_h_over_d_ci95_low", "float", "95 % interval of H/D at P > 50 %, low end"),
+    ("void_h_over_d_ci95_high", "float", "95 % interval of H/D at P > 50 %, high end"),
+    ("void_autocorrelation_frames", "float", "autocorrelation time of the frames' void area, frames"),
+    ("void_stable_from_s", "float", "P > 50 %: the earliest window start whose depth and height lie in the intervals, s"),
     ("best_level", "float", "best-matched P level, %"),
     ("void_depth_mm_best", "float", "void depth at the best level, mm"),
     ("void_height_mm_best", "float", "void height at the best level, mm"),
@@ -61,6 +74,18 @@ def _level(levels: dict, level) -> dict:
         if _num(key) is not None and _num(level) is not None and abs(_num(key) - _num(level)) < 1e-9:
             return val if isinstance(val, dict) else {}
     return {}
+
+
+#: the P > 50 % void's intervals: summary key -> the level's key in morphology.json
+INTERVALS = {"void_depth_mm_ci95": "depth_mm_ci95", "void_height_mm_ci95": "height_mm_ci95",
+             "void_area_mm2_ci95": "area_mm2_ci95", "void_h_over_d_ci95": "h_over_d_ci95"}
+
+
+def _pair(x):
+    """``[low, high]`` as two numbers, or (None, None)."""
+    if isinstance(x, (list, tuple)) and len(x) == 2:
+        return _num(x[0]), _num(x[1])
+    return None, None
 
 
 def row_for_run(run_dir: Path, velocity: float, *, case_name: str, status: str | None = None,
@@ -104,12 +129,16 @@ def row_for_run(run_dir: Path, velocity: float, *, case_name: str, status: str |
         "paper_height_mm": ph,
         "depth_vs_paper_pct": None if _ratio(d50, pd) is None else 100.0 * (d50 / pd - 1.0),
         "height_vs_paper_pct": None if _ratio(h50, ph) is None else 100.0 * (h50 / ph - 1.0),
+        "void_autocorrelation_frames": _num(s.get("void_autocorrelation_frames", morph.get("autocorrelation_frames"))),
+        "void_stable_from_s": _num(s.get("void_stable_from_s", p50.get("stable_from_s"))),
         "wall_time_s": _num(s.get("wall_time_s")),
         "particles": _num(s.get("particles")),
         "run_dir": run_dir.name,
         "_paper_note": paper.get("note"),
         "_paper_approx": paper.get("approx"),
     }
+    for key, level_key in INTERVALS.items():
+        row[f"{key}_low"], row[f"{key}_high"] = _pair(s.get(key, p50.get(level_key)))
     return row
 
 
