@@ -64,6 +64,15 @@ def test_images_json_and_outputs(image_dir, frames, tmp_path, capsys):
     assert json.loads((out / "morphology.json").read_text())["levels"] == d["levels"]
     rows = (out / "morphology.csv").read_text().splitlines()
     assert rows[0].startswith("level_percent,rule,depth_mm") and len(rows) == 8
+    # every level's 95 % intervals (block bootstrap over the 9 frames), around the interior levels' values
+    assert d["bootstrap"]["replicates"] == 500 and d["autocorrelation_frames"] >= 1.0
+    for key, lv in d["levels"].items():
+        for q in ("depth_mm", "height_mm", "area_mm2", "h_over_d"):
+            lo, hi = lv[f"{q}_ci95"]
+            assert 0 <= lo <= hi
+        if key not in ("0", "100"):
+            assert lv["depth_mm_ci95"][0] <= lv["depth_mm"] <= lv["depth_mm_ci95"][1]
+    assert "depth_mm_ci95_low" in rows[0].split(",") and "h_over_d_ci95_high" in rows[0].split(",")
 
 
 def test_images_levels_option_and_text_output(image_dir, frames, tmp_path, capsys):
@@ -76,6 +85,15 @@ def test_images_levels_option_and_text_output(image_dir, frames, tmp_path, capsy
     d = json.loads((tmp_path / "o" / "morphology.json").read_text())
     assert list(d["levels"]) == ["0", "50", "100"]
     assert not (tmp_path / "o" / "probability.png").exists()
+    # the interval beside the value: "depth [low, high]"
+    lo, hi = d["levels"]["50"]["depth_mm_ci95"]
+    assert f"{d['levels']['50']['depth_mm']:.1f} [{lo:.1f}, {hi:.1f}]" in stdout
+    assert "95 % intervals, circular block bootstrap of 500 replicates" in stdout
+    code, stdout, err = _run(["morph", *files, "--mm-per-px", "1", "--tip", f"{truth.tip[0]},{truth.tip[1]}",
+                              "--replicates", "0", "--out", str(tmp_path / "o0"), "--no-figures", "--json"], capsys)
+    assert code == 0, err
+    d = json.loads(stdout)
+    assert d["bootstrap"] is None and d["levels"]["50"]["depth_mm_ci95"] is None
 
 
 def test_mixed_sizes(image_dir, capsys):
@@ -123,6 +141,8 @@ def test_tip_outside_the_image(image_dir, tip, capsys):
     (["--tip", "10,10", "--levels", "0,150"], "150"),
     (["--tip", "10,10", "--window", "1:2"], "--window"),
     (["--tip", "10,10", "--mm-per-px", "-2"], "--mm-per-px"),
+    (["--tip", "10,10", "--replicates", "-1"], "--replicates"),
+    (["--tip", "10,10", "--block", "0"], "--block"),
 ])
 def test_bad_options_on_images(image_dir, args, words, capsys):
     argv = ["morph", str(image_dir), *args]
@@ -205,6 +225,14 @@ def test_run_directory(run_dir, capsys):
     assert summary["void_level_percent"] == d["best_level"]
     for name in ("morphology.json", "morphology.csv", "boundaries.png", "levels_grid.png"):
         assert (run_dir / "morphology" / name).is_file()
+    # the P > 50 % intervals in the summary, under the names other tools read
+    assert summary["void_depth_mm_ci95"] == lv["depth_mm_ci95"] and len(summary["void_depth_mm_ci95"]) == 2
+    assert summary["void_height_mm_ci95"] == lv["height_mm_ci95"]
+    assert summary["void_area_mm2_ci95"] == lv["area_mm2_ci95"]
+    # the snapshot at 0.4 s precedes the window: windows of 6 frames start at 0.4 and 0.5 s
+    assert d["stability"]["starts_s"] == pytest.approx([0.4, 0.5]) and d["stability"]["window_frames"] == 6
+    assert summary["void_stable_from_s"] == lv["stable_from_s"] == d["stable_from_s"]
+    assert lv["stable_from_s"] in (pytest.approx(0.4), pytest.approx(0.5), None)
 
 
 def test_run_directory_window_and_errors(run_dir, capsys):

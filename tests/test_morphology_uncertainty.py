@@ -120,6 +120,8 @@ def test_percentile_interval():
     assert percentile_interval(v, 50.0) == (2.0, 98.0)      # the replicates just outside 2.5 and 97.5
     assert percentile_interval(v, 50.0, scale=2.0) == (-46.0, 146.0)
     assert percentile_interval([1.0, np.nan], 1.0) is None
+    # a size is never negative: a void absent in some replicates keeps its low end at 0
+    assert percentile_interval([0.0] * 5 + [10.0] * 95, 10.0, scale=2.0, floor=0.0) == (0.0, 10.0)
 
 
 # ---------------------------------------------------------------- coverage and width of the statistic

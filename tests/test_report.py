@@ -268,3 +268,24 @@ def test_probability_maps_drawn_from_npz(sweep_dir):
     path = probability_figure(rows, sweep_dir, sweep_dir / "p.png")
     img = plt.imread(path)
     assert path.is_file() and img.shape[1] > 300  # one panel: only v200 has the counts
+
+
+def test_intervals_reach_the_table_the_page_and_the_figure(sweep_dir):
+    """The P > 50 % void's 95 % intervals of a run's summary: two table columns each, beside the value."""
+    run = sweep_dir / "v232"
+    s = json.loads((run / "summary.json").read_text())
+    s.update(void_depth_mm_ci95=[760.0, 845.0], void_height_mm_ci95=[930.0, 1080.0],
+             void_area_mm2_ci95=[2.5e5, 3.2e5], void_h_over_d_ci95=[1.1, 1.4],
+             void_autocorrelation_frames=2.5, void_stable_from_s=1.6)
+    rundir.write_json_atomic(run / "summary.json", s)
+    rows, _ = collect_rows(sweep_dir)
+    r = {row["velocity_m_s"]: row for row in rows}[232.0]
+    assert (r["void_depth_mm_ci95_low"], r["void_depth_mm_ci95_high"]) == (760.0, 845.0)
+    assert (r["void_h_over_d_ci95_low"], r["void_h_over_d_ci95_high"]) == (1.1, 1.4)
+    assert r["void_autocorrelation_frames"] == 2.5 and r["void_stable_from_s"] == 1.6
+    assert {row["velocity_m_s"]: row for row in rows}[168.0]["void_depth_mm_ci95_low"] is None
+    build_report(sweep_dir)
+    header = (sweep_dir / "table.csv").read_text().splitlines()[0].split(",")
+    assert {"void_depth_mm_ci95_low", "void_depth_mm_ci95_high", "void_stable_from_s"} <= set(header)
+    html = (sweep_dir / "report.html").read_text()
+    assert ">800 [760, 845]<" in html and ">1000 [930, 1080]<" in html

@@ -31,6 +31,9 @@ def _parse_tip(text: str) -> tuple[float, float]:
     return col, row
 
 
+#: below this many independent frames (N / tau) the table notes that the intervals fall short of 95 %
+FEW_INDEPENDENT = 10
+
 #: a kilometre per pixel: beyond it areas in mm^2 overflow, and no camera or model is that coarse
 MAX_MM_PER_PX = 1e6
 
@@ -94,10 +97,16 @@ def _print_table(res, out_dir: Path) -> None:
         click.echo(f"[low, high]: 95 % intervals, circular block bootstrap of {b['replicates']} replicates in blocks "
                    f"of {b['block_frames']} frames (the void area's autocorrelation time is {tau:.2f} frames: "
                    f"{res.n_frames / tau:.1f} independent frames of {res.n_frames})")
+        if res.n_frames / tau < FEW_INDEPENDENT:
+            click.echo(f"note: fewer than {FEW_INDEPENDENT} independent frames: such intervals cover the truth less "
+                       "often than 95 % (on correlated synthetic frames about 75 % at 4 independent frames, 90 % at "
+                       "17; docs/morphology.md); more frames or a longer window steady them")
     p50 = res.levels.get("50")
     if res.stability is not None and p50 is not None:
         n = res.stability["window_frames"]
-        if p50.stable_from_s is None:
+        if not p50.size.pixels:
+            click.echo("P > 50 %: no void in the window, so no stable start")
+        elif p50.stable_from_s is None:
             click.echo("P > 50 %: no stable start (the window's own depth or height lies outside its interval)")
         else:
             click.echo(f"P > 50 %: dynamically stable from t = {p50.stable_from_s:.3g} s (every window of {n} frames "

@@ -124,7 +124,7 @@ class LevelResult:
         The earliest start from which every window as long as the analysis
         window gives a depth and height that agree with this one's
         (`tuyere.morphology.uncertainty.stable_from`); None without frames
-        before the window, or when no start does.
+        before the window, without a void in the window, or when no start does.
     """
 
     level: float
@@ -215,7 +215,8 @@ class MorphologyResult:
         (`tuyere.morphology.uncertainty.autocorrelation_time`).
     bootstrap : dict or None
         How the intervals were made: replicates, block_frames, seed,
-        scale (the Bartlett factor g), window (Sokal's M); None without.
+        scale (the Bartlett factor g), sokal_window_frames (Sokal's M),
+        independent_frames (N / tau); None without.
     stability : dict or None
         The void in windows of the window's length (``window_frames``)
         starting at every earlier frame: ``starts_s``; per level
@@ -636,9 +637,9 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
             est = {"depth_mm": lv.size.depth_mm, "height_mm": lv.size.height_mm, "area_mm2": lv.size.area_mm2,
                    "h_over_d": lv.size.aspect}
             lv.replicates = {k: reps[k][:, j] for k in CI_KEYS}
-            lv.ci95 = {k: percentile_interval(lv.replicates[k], est[k], scale=scale) for k in CI_KEYS}
+            lv.ci95 = {k: percentile_interval(lv.replicates[k], est[k], scale=scale, floor=0.0) for k in CI_KEYS}
         bootstrap = {"replicates": int(replicates), "block_frames": blk, "seed": int(bootstrap_seed),
-                     "scale": scale, "sokal_window_frames": sokal_window,
+                     "scale": scale, "sokal_window_frames": sokal_window, "independent_frames": n / tau,
                      "method": "circular block bootstrap, percentile interval scaled by the Bartlett factor"}
     stability = None
     if history is not None and len(history) and times is not None:
@@ -688,8 +689,9 @@ def _stability(history, history_times, binaries, times, results, level_list, *, 
     for key, lv in results.items():
         ci = lv.ci95 or {}
         band = {q: two_window_band(getattr(lv.size, q), ci.get(q)) for q in ("depth_mm", "height_mm")}
-        lv.stable_from_s = stable_from(starts, series[key]["depth_mm"], series[key]["height_mm"],
-                                       band["depth_mm"], band["height_mm"])
+        if lv.size.pixels:       # a void that no window shows is not "stable"
+            lv.stable_from_s = stable_from(starts, series[key]["depth_mm"], series[key]["height_mm"],
+                                           band["depth_mm"], band["height_mm"])
         bands[key] = {q: None if b is None else [float(b[0]), float(b[1])] for q, b in band.items()}
     return {"starts_s": starts, "window_frames": n, "levels": series, "bands": bands}
 

@@ -172,15 +172,16 @@ def block_weights(n_frames: int, block: int, replicates: int, rng) -> np.ndarray
     return weights
 
 
-def percentile_interval(values, estimate: float, *, scale: float = 1.0,
+def percentile_interval(values, estimate: float, *, scale: float = 1.0, floor: float = -math.inf,
                         confidence: float = CONFIDENCE) -> tuple[float, float] | None:
     """The replicates' central percentiles, their distances from ``estimate`` scaled by ``scale``.
 
-    ``[x - g (x - q_lo), x + g (q_hi - x)]`` with ``q_lo``, ``q_hi`` the
-    replicates just outside the central ``confidence`` (numpy's 'lower' and
-    'higher' quantiles of ``(1 -+ confidence) / 2``: a statistic of pixels
-    is discrete, and the outer neighbours keep the interval from falling
-    short); None when a replicate or the estimate is not finite.
+    ``[max(floor, x - g (x - q_lo)), x + g (q_hi - x)]`` with ``q_lo``,
+    ``q_hi`` the replicates just outside the central ``confidence`` (numpy's
+    'lower' and 'higher' quantiles of ``(1 -+ confidence) / 2``: a statistic
+    of pixels is discrete, and the outer neighbours keep the interval from
+    falling short); ``floor`` is the quantity's least value (0 for a size).
+    None when a replicate or the estimate is not finite.
     """
     v = np.asarray(values, float)
     if v.size == 0 or not np.all(np.isfinite(v)) or estimate is None or not math.isfinite(estimate):
@@ -188,7 +189,7 @@ def percentile_interval(values, estimate: float, *, scale: float = 1.0,
     lo = np.quantile(v, (1 - confidence) / 2, method="lower")
     hi = np.quantile(v, (1 + confidence) / 2, method="higher")
     x = float(estimate)
-    return x - scale * (x - float(lo)), x + scale * (float(hi) - x)
+    return max(floor, x - scale * (x - float(lo))), x + scale * (float(hi) - x)
 
 
 def _rule_args(tip, origin, pore_radius: float, seed_radius: float, rule: str):
