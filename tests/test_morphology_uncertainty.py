@@ -267,8 +267,17 @@ def test_analyse_gives_every_level_an_interval_around_its_value(correlated):
     other = analyse(frames, mm_per_px=2.0, tip=truth.tip, pore_radius_px=4, replicates=300, levels=[50],
                     bootstrap_seed=7)
     assert other.levels["50"].ci95 != res.levels["50"].ci95
-    none = analyse(frames, mm_per_px=2.0, tip=truth.tip, pore_radius_px=4, replicates=0, levels=[50])
-    assert none.levels["50"].ci95 is None and none.to_dict()["levels"]["50"]["depth_mm_ci95"] is None
+    # without the bootstrap everything else is the same, to the last digit
+    plain = analyse(frames, mm_per_px=2.0, tip=truth.tip, pore_radius_px=4, replicates=0)
+    assert plain.levels["50"].ci95 is None and plain.to_dict()["levels"]["50"]["depth_mm_ci95"] is None
+
+    def without_intervals(d):
+        for lv in d["levels"].values():
+            for key in [k for k in lv if k.endswith("_ci95")]:
+                del lv[key]
+        return {k: v for k, v in d.items() if k not in ("bootstrap",)}
+
+    assert without_intervals(plain.to_dict()) == without_intervals(d)
 
 
 def test_stable_from_finds_the_end_of_a_growing_void():

@@ -629,8 +629,8 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         blk = int(block) if block is not None else block_length(tau, n)
         scale = bartlett_scale(autocorrelation(areas), blk, tau)
         weights = block_weights(n, blk, int(replicates), np.random.default_rng(bootstrap_seed))
-        thresholds = [min_count(n, lv) for lv in level_list]
-        stats = replicate_sizes(binaries[:, rs, cs], weights, thresholds, origin=(rs.start, cs.start),
+        stats = replicate_sizes(binaries[:, rs, cs], weights, [min_count(n, lv) for lv in level_list],
+                                origin=(rs.start, cs.start),
                                 workers=workers or default_workers(), **rule)
         reps = sizes_mm(stats, tip=tip, mm_per_px=mm_per_px)
         for j, lv in enumerate(results.values()):
