@@ -256,6 +256,7 @@ def test_bench_morph_small(capsys):
     assert code == 0, err
     d = json.loads(stdout)
     assert d["frames"] == 5 and d["pixels"] == 320 * 240 and d["wall_s"] > 0
+    assert d["bootstrap_replicates"] == 500 and d["bootstrap_s"] > 0 and d["bootstrap_crop_px"] > 0
     assert abs(d["depth_error_pct_at_50"]) < 2 and abs(d["height_error_pct_at_50"]) < 2
 
 

@@ -235,19 +235,26 @@ def morph(inputs, mm_per_px, tip, levels, window, particle_radius_mm, seed_radiu
 @click.option("--frames", "n_frames", default=51, show_default=True, help="Frames of the sequence.")
 @click.option("--size", default="1280x960", show_default=True, metavar="WxH", help="Frame size, px.")
 @click.option("--workers", type=int, default=None, help="Threads for decoding [the CPU count, at most 8].")
+@click.option("--replicates", type=int, default=DEFAULT_REPLICATES, show_default=True,
+              help="Bootstrap replicates timed after the analysis (bootstrap_s; 0: none).")
 @json_option
-def bench_morph(n_frames, size, workers, as_json):
+def bench_morph(n_frames, size, workers, replicates, as_json):
     """Full morphology analysis (no figures) of synthetic PNG frames read from disk.
 
     Writes a breathing-void sequence as PNG to a temporary folder, then times
     decoding, binarisation, levels, IoU and fluctuation (wall_s; cpu_s is
-    the process CPU time, a fairer number on a shared machine). The numba
-    kernels are compiled or loaded from cache before the clock starts.
+    the process CPU time, a fairer number on a shared machine), and then,
+    apart, the block bootstrap of the intervals on the same frames
+    (bootstrap_s). The numba kernels are compiled or loaded from cache
+    before the clock starts.
     """
+    import numpy as np
     from PIL import Image
 
     from tuyere.morphology.analysis import analyse, analyse_images
+    from tuyere.morphology.probability import min_count
     from tuyere.morphology.synthetic import breathing_void_frames
+    from tuyere.morphology.uncertainty import block_length, block_weights, replicate_sizes
 
     try:
         w, h = (int(v) for v in size.lower().split("x"))
@@ -257,10 +264,12 @@ def bench_morph(n_frames, size, workers, as_json):
         raise CaseError(f"--size {size!r}: WxH of at least 64x48 expected, e.g. 1280x960") from None
     if n_frames < 1:
         raise CaseError(f"--frames {n_frames}: at least 1 expected")
+    if replicates < 0:
+        raise CaseError(f"--replicates {replicates}: 0 or more expected")
     radius = 10.0 * w / 1280
     t = time.perf_counter()
     small, st = breathing_void_frames(3, width=128, height=96, particle_radius=4, seed=1)
-    analyse(small, mm_per_px=1.0, tip=st.tip, pore_radius_px=4)  # compile / load the numba kernels
+    analyse(small, mm_per_px=1.0, tip=st.tip, pore_radius_px=4, replicates=2)  # compile / load the numba kernels
     warmup = time.perf_counter() - t
     frames, truth = breathing_void_frames(n_frames, width=w, height=h, particle_radius=radius, seed=3)
     with tempfile.TemporaryDirectory(prefix="tuyere-bench-morph-") as tmp:
@@ -269,8 +278,20 @@ def bench_morph(n_frames, size, workers, as_json):
         del frames
         t, c = time.perf_counter(), time.process_time()
         res = analyse_images(tmp, mm_per_px=1.0, tip=truth.tip, pore_radius_px=radius, workers=workers,
-                             keep_frames=False)
+                             keep_frames=replicates > 0, replicates=0)
         wall, cpu = time.perf_counter() - t, time.process_time() - c
+    boot = None
+    if replicates > 0 and res.binaries is not None:
+        rs, cs = res.crop
+        t = time.perf_counter()
+        weights = block_weights(res.n_frames, block_length(res.autocorrelation_frames, res.n_frames), replicates,
+                                np.random.default_rng(0))
+        replicate_sizes(res.binaries[:, rs, cs], weights, [min_count(res.n_frames, lv.level) for lv in
+                                                            res.levels.values()],
+                        origin=(rs.start, cs.start), tip=res.tip, pore_radius=res.pore_radius_px,
+                        seed_radius=res.seed_radius_px, rule=res.void_rule,
+                        workers=workers or min(8, os.cpu_count() or 1))
+        boot = time.perf_counter() - t
     got = res.levels.get("50")
     want = truth.truth(50)
     info = {
@@ -282,6 +303,9 @@ def bench_morph(n_frames, size, workers, as_json):
         "cpu_s": round(cpu, 3),
         "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "warmup_s": round(warmup, 3),
+        "bootstrap_replicates": replicates,
+        "bootstrap_s": None if boot is None else round(boot, 3),
+        "bootstrap_crop_px": None if boot is None else int(res.binaries[0][res.crop].size),
         "workers": workers or min(8, os.cpu_count() or 1),
         "cpu_count": os.cpu_count(),
         "machine": platform.machine(),
@@ -294,3 +318,6 @@ def bench_morph(n_frames, size, workers, as_json):
     else:
         click.echo(f"{info['frames']} frames of {w} x {h} px from PNG: {wall:.2f} s "
                    f"({info['frames_per_s']} frames/s, {info['workers']} threads; warm-up {warmup:.2f} s)")
+        if boot is not None:
+            click.echo(f"bootstrap of the intervals, {replicates} replicates of the void's crop "
+                       f"({info['bootstrap_crop_px']} px): {boot:.2f} s")
