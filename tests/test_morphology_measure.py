@@ -11,6 +11,7 @@ from tuyere.morphology.measure import (
     fill_holes,
     iou,
     measure_region,
+    open_counts,
     open_disc,
     pick_void,
     region_map,
@@ -209,3 +210,59 @@ def test_mouth_rule_keeps_the_tip_component_and_adds_the_lifted_one():
     assert pick.gap_px == 0.0 and pick.kind == "tip+lifted"
     assert (pick.largest == lifted).all()
     assert (pick_void(at_tip | lifted | far, tip, seed_radius=5.0, rule="tip").region == at_tip).all()
+
+
+def _pick_by_scipy(opened, tip, seed_radius, rule):
+    """Reference for `pick_void`: scipy's labels and a pixel-by-pixel gap (the implementation before 2026-12-18)."""
+    labels, n = ndi.label(opened, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return np.zeros(opened.shape, bool), None, "none", None
+    col, row = tip
+    boxes = ndi.find_objects(labels)
+    gap2 = np.empty(n)
+    for i, (rs, cs) in enumerate(boxes):
+        yy, xx = np.ogrid[rs, cs]
+        gap2[i] = ((xx - col) ** 2 + (yy - row) ** 2)[labels[rs, cs] == i + 1].min()
+    gap = np.sqrt(gap2)
+    ahead = np.array([cs.stop - 1 > col for _, cs in boxes])
+    radius = np.sqrt(np.bincount(labels.ravel(), minlength=n + 1)[1:] / np.pi)
+    seeded = gap2 <= seed_radius ** 2
+    counted = seeded | (ahead & (gap <= seed_radius + radius)) if rule == "mouth" else seeded
+    kind = "+".join(k for k, f in (("tip", seeded.any()), ("lifted", (counted & ~seeded).any())) if f) or "none"
+    big = labels == int(np.argmax(np.where(ahead, radius, -1.0))) + 1 if ahead.any() else None
+    return (np.concatenate([[False], counted])[labels], float(gap[counted].min()) if counted.any() else None,
+            kind, big)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("rule", ["mouth", "tip"])
+def test_pick_void_on_row_runs_equals_scipy_labels(seed, rule):
+    """Blobs, rings with islands in their holes, components touching the edge: the same void, bit for bit."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:80, :110]
+    mask = ndi.binary_dilation(rng.random((80, 110)) < 0.004, iterations=int(rng.integers(1, 5)))
+    for _ in range(3):
+        cx, cy, r = rng.uniform(10, 100), rng.uniform(10, 70), rng.uniform(6, 20)
+        mask |= np.abs(np.hypot(xx - cx, yy - cy) - r) < 2          # a ring ...
+        mask |= np.hypot(xx - cx, yy - cy) < r / 3                  # ... with an island in its hole
+    tip = (rng.uniform(0, 40), rng.uniform(20, 60))
+    for fill in (False, True):
+        m = fill_holes(mask) if fill else mask
+        want = _pick_by_scipy(m, tip, 6.5, rule)
+        got = pick_void(m, tip, seed_radius=6.5, rule=rule, largest=True)
+        assert (got.region == want[0]).all() and got.gap_px == want[1] and got.kind == want[2]
+        assert (got.largest is None) == (want[3] is None)
+        if want[3] is not None:
+            assert (got.largest == want[3]).all()
+    # filling and picking in one pass (void_region) equals filling, then picking
+    assert (void_region(mask, tip, pore_radius=2.0, seed_radius=6.5, rule=rule)
+            == _pick_by_scipy(ndi.binary_fill_holes(open_disc(mask, 2.0)), tip, 6.5, rule)[0]).all()
+
+
+@pytest.mark.parametrize("radius", [0.5, 1, 2.5, 4, 7])
+def test_open_counts_is_open_disc_at_every_threshold(radius):
+    rng = np.random.default_rng(int(radius * 10))
+    counts = sum(ndi.binary_dilation(rng.random((60, 75)) < 0.01, iterations=4).astype(np.int32) for _ in range(9))
+    opened = open_counts(counts, radius)
+    for k in range(1, 10):
+        assert ((opened >= k) == open_disc(counts >= k, radius)).all(), k

@@ -13,7 +13,8 @@ Verification at two levels.
   0.95 its standard deviation is sqrt(0.95 * 0.05 / M), and the tests accept
   the nominal rate's 3-sigma band.
 * The images: the compiled replicate kernel gives, pixel for pixel, the void
-  that `measure.void_region` finds in the replicate's count map, and the
+  that `open_disc`, scipy's hole filling and `pick_void` find in the
+  replicate's count map, and the
   identity replicate is the point estimate. The end-to-end coverage on image
   sequences is a `slow` test (its numbers are in docs/morphology.md).
 """
@@ -25,7 +26,7 @@ import pytest
 from scipy import ndimage as ndi
 
 from tuyere.morphology.analysis import analyse
-from tuyere.morphology.measure import default_seed_radius, measure_region, void_region
+from tuyere.morphology.measure import default_seed_radius, measure_region, open_disc, pick_void
 from tuyere.morphology.probability import min_count
 from tuyere.morphology.synthetic import AR1Scales, breathing_void_frames
 from tuyere.morphology.uncertainty import (
@@ -168,6 +169,11 @@ def test_interval_narrows_as_one_over_root_independent_frames():
 # ---------------------------------------------------------------- the replicate kernel on images
 
 
+def _void(mask, tip, pore_radius, seed_radius, rule):
+    """The void by the independent path: `open_disc`, scipy's hole filling, `pick_void` (checked against scipy)."""
+    return pick_void(ndi.binary_fill_holes(open_disc(mask, pore_radius)), tip, seed_radius=seed_radius, rule=rule).region
+
+
 def _blobs(shape, n, radius, rng):
     return ndi.binary_dilation(rng.random(shape) < n / (shape[0] * shape[1]), iterations=radius)
 
@@ -190,7 +196,7 @@ def test_level_sizes_equal_void_region_on_random_count_maps(pore_radius, rule):
     ks = list(range(1, 9))
     got = level_sizes(counts, ks, origin=(0, 0), tip=tip, pore_radius=pore_radius, seed_radius=seed, rule=rule)
     for j, k in enumerate(ks):
-        v = void_region(counts >= k, tip, pore_radius=pore_radius, seed_radius=seed, rule=rule)
+        v = _void(counts >= k, tip, pore_radius, seed, rule)
         rows, cols = np.nonzero(v)
         want = [rows.size, cols.max(), rows.min(), rows.max()] if rows.size else [0, -1, None, -1]
         if rows.size:
@@ -216,7 +222,7 @@ def test_replicates_equal_the_python_path_on_synthetic_frames(lift, rule):
     for b in range(weights.shape[0]):
         counts = np.tensordot(weights[b], res.binaries.astype(np.int32), axes=1)
         for j, k in enumerate(ks):
-            v = void_region(counts >= k, res.tip, pore_radius=4.0, seed_radius=res.seed_radius_px, rule=rule)
+            v = _void(counts >= k, res.tip, 4.0, res.seed_radius_px, rule)
             s = measure_region(v, tip=res.tip, mm_per_px=1.5)
             assert (got["depth_mm"][b, j], got["height_mm"][b, j], got["area_mm2"][b, j]) == \
                 (s.depth_mm, s.height_mm, s.area_mm2), (b, levels[j])

@@ -339,97 +339,202 @@ def _run_gap2(r, a, b, row0, col0, tip_col, tip_row):
 
 
 @nb.njit(**_JIT)
-def level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radius, seed2, mouth, out):
-    """Size of the void of ``opened >= k`` for every k of ``thresholds``, by `measure.pick_void`'s rules.
+def _label_runs(mask, fill, start, end, row, white, parent, first, border):
+    """Row runs of ``mask`` and their components; returns the number of runs.
 
-    ``opened`` (h, w) is a grey-opened count map of the crop whose top-left
-    pixel is (``row0``, ``col0``) of the image. Per threshold, on the mask's
-    row runs: white runs joined 8-connected and black runs 4-connected
-    (union-find); a black component that does not reach the crop's edge is
-    a hole, filled: it joins the white runs on either side of each of its
-    runs (the component that encloses it, and the islands inside it); a component
-    counts when its nearest pixel centre (holes included) is within
-    ``seed_radius`` of the tip (``gap**2 <= seed2``), or, with ``mouth``,
-    when it also reaches right of the tip column and ``gap <= seed_radius +
-    sqrt(pixels / pi)``. Writes ``out[j]`` = (pixels, max col, min row, max
-    row) of the counted pixels, image coordinates; pixels 0 when none counts.
+    Runs alternate in colour along a row. White runs of adjacent rows are
+    joined 8-connected, black runs 4-connected (union-find; a component's
+    root is its first run in raster order, as `scipy.ndimage.label` numbers
+    components). ``border[root]`` marks the black components that reach the
+    image edge; with ``fill`` every other black component is a hole, filled:
+    it joins the white runs on either side of each of its runs (the
+    component that encloses it and the islands inside it).
     """
-    h, w = opened.shape
+    h, w = mask.shape
+    n = 0
+    for r in range(h):
+        first[r] = n
+        line = mask[r]
+        c = 0
+        while c < w:
+            colour = line[c]
+            c0 = c
+            while c < w and line[c] == colour:
+                c += 1
+            start[n] = c0
+            end[n] = c - 1
+            row[n] = r
+            white[n] = colour
+            parent[n] = n
+            n += 1
+    first[h] = n
+    for r in range(1, h):
+        p = first[r - 1]
+        for i in range(first[r], first[r + 1]):
+            while p < first[r] and end[p] < start[i] - 1:
+                p += 1
+            q = p
+            while q < first[r] and start[q] <= end[i] + 1:
+                if white[q] == white[i]:
+                    if white[i] or (start[q] <= end[i] and end[q] >= start[i]):
+                        _union(parent, i, q)
+                q += 1
+    for i in range(n):
+        border[i] = False
+    for i in range(n):
+        if not white[i] and (row[i] == 0 or row[i] == h - 1 or start[i] == 0 or end[i] == w - 1):
+            border[_find(parent, i)] = True
+    if fill:
+        for i in range(n):
+            if not white[i] and not border[_find(parent, i)]:
+                _union(parent, i - 1, i + 1)
+    return n
+
+
+@nb.njit(**_JIT)
+def _run_owner(i, fill, white, parent, border):
+    """The root of the filled component that run ``i`` belongs to, or -1 (background)."""
+    if white[i]:
+        return _find(parent, i)
+    if fill and not border[_find(parent, i)]:
+        return _find(parent, i - 1)
+    return -1
+
+
+@nb.njit(**_JIT)
+def _runs_buffers(h, w):
     cap = h * (w + 1)
-    start = np.empty(cap, np.int64)
-    end = np.empty(cap, np.int64)
-    row = np.empty(cap, np.int64)
-    white = np.empty(cap, np.bool_)
-    parent = np.empty(cap, np.int64)
-    first = np.empty(h + 1, np.int64)
-    border = np.empty(cap, np.bool_)
+    return (np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.bool_),
+            np.empty(cap, np.int64), np.empty(h + 1, np.int64), np.empty(cap, np.bool_))
+
+
+@nb.njit(**_JIT)
+def _component_stats(n, fill, start, end, row, white, parent, border, row0, col0, tip_col, tip_row,
+                     size, gap2, cmax, rmin, rmax):
+    """Pixels, smallest squared gap to the tip, max col, min and max row of every filled component (at its root)."""
+    for i in range(n):
+        size[i] = 0
+        gap2[i] = np.inf
+        cmax[i] = -1
+        rmin[i] = 1 << 62
+        rmax[i] = -1
+    for i in range(n):
+        root = _run_owner(i, fill, white, parent, border)
+        if root < 0:
+            continue
+        size[root] += end[i] - start[i] + 1
+        g = _run_gap2(row[i], start[i], end[i], row0, col0, tip_col, tip_row)
+        if g < gap2[root]:
+            gap2[root] = g
+        cmax[root] = max(cmax[root], end[i])
+        rmin[root] = min(rmin[root], row[i])
+        rmax[root] = max(rmax[root], row[i])
+
+
+@nb.njit(**_JIT)
+def _counted(i, size, gap2, cmax, col0, tip_col, seed_radius, seed2, mouth):
+    """`measure.pick_void`'s rule for the component at root ``i``: (counted, seeded)."""
+    seeded = gap2[i] <= seed2
+    counted = seeded
+    if not counted and mouth and float(cmax[i] + col0) > tip_col:
+        counted = math.sqrt(gap2[i]) <= seed_radius + math.sqrt(size[i] / math.pi)
+    return counted, seeded
+
+
+@nb.njit(**_JIT)
+def pick_runs(mask, fill, tip_col, tip_row, seed_radius, seed2, mouth, want_largest, region, largest, info):
+    """`measure.fill_holes` (with ``fill``) and `measure.pick_void` of a mask, on its row runs.
+
+    Writes ``region`` (the counted components) and, with ``want_largest``,
+    ``largest`` (the first, in label order, of the components of largest
+    equivalent radius that reach right of the tip column), both (h, w)
+    bool, and ``info`` (float64, 8): the counted components' smallest
+    squared gap (inf if none), whether one is seeded, whether one is counted
+    by the lift allowance alone, whether there is a largest component, its
+    squared gap, its pixels, and whether it is counted.
+    """
+    h, w = mask.shape
+    start, end, row, white, parent, first, border = _runs_buffers(h, w)
+    n = _label_runs(mask, fill, start, end, row, white, parent, first, border)
+    cap = start.shape[0]
     size = np.empty(cap, np.int64)
     gap2 = np.empty(cap, np.float64)
     cmax = np.empty(cap, np.int64)
     rmin = np.empty(cap, np.int64)
     rmax = np.empty(cap, np.int64)
+    _component_stats(n, fill, start, end, row, white, parent, border, 0, 0, tip_col, tip_row,
+                     size, gap2, cmax, rmin, rmax)
+    keep = np.zeros(n, np.bool_)
+    best = -1
+    best_r = -1.0
+    gap_min = np.inf
+    any_seeded = False
+    any_lifted = False
+    for i in range(n):
+        if not white[i] or parent[i] != i:
+            continue
+        counted, seeded = _counted(i, size, gap2, cmax, 0, tip_col, seed_radius, seed2, mouth)
+        keep[i] = counted
+        if counted:
+            gap_min = min(gap_min, gap2[i])
+            any_seeded = any_seeded or seeded
+            any_lifted = any_lifted or not seeded
+        if want_largest and float(cmax[i]) > tip_col:
+            rad = math.sqrt(size[i] / math.pi)
+            if rad > best_r:
+                best_r = rad
+                best = i
+    region[:] = False
+    if want_largest:
+        largest[:] = False
+    for i in range(n):
+        root = _run_owner(i, fill, white, parent, border)
+        if root < 0:
+            continue
+        if keep[root]:
+            region[row[i], start[i]:end[i] + 1] = True
+        if want_largest and root == best:
+            largest[row[i], start[i]:end[i] + 1] = True
+    info[0] = gap_min
+    info[1] = 1.0 if any_seeded else 0.0
+    info[2] = 1.0 if any_lifted else 0.0
+    info[3] = 1.0 if best >= 0 else 0.0
+    info[4] = gap2[best] if best >= 0 else np.nan
+    info[5] = size[best] if best >= 0 else 0.0
+    info[6] = 1.0 if best >= 0 and keep[best] else 0.0
+
+
+@nb.njit(**_JIT)
+def level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radius, seed2, mouth, out):
+    """Size of the void of ``opened >= k`` for every k of ``thresholds``, by `measure.pick_void`'s rules.
+
+    ``opened`` (h, w) is a grey-opened count map of the crop whose top-left
+    pixel is (``row0``, ``col0``) of the image. Per threshold the mask's holes
+    (black components off the crop's edge) are filled and its components
+    found on row runs (`_label_runs`); a component counts when its nearest
+    pixel centre (holes included) is within ``seed_radius`` of the tip
+    (``gap**2 <= seed2``), or, with ``mouth``, when it also reaches right of
+    the tip column and ``gap <= seed_radius + sqrt(pixels / pi)``. Writes
+    ``out[j]`` = (pixels, max col, min row, max row) of the counted pixels,
+    image coordinates; pixels 0 when none counts.
+    """
+    h, w = opened.shape
+    start, end, row, white, parent, first, border = _runs_buffers(h, w)
+    cap = start.shape[0]
+    size = np.empty(cap, np.int64)
+    gap2 = np.empty(cap, np.float64)
+    cmax = np.empty(cap, np.int64)
+    rmin = np.empty(cap, np.int64)
+    rmax = np.empty(cap, np.int64)
+    mask = np.empty((h, w), np.bool_)
     for j in range(thresholds.shape[0]):
         k = thresholds[j]
-        # row runs, alternating in colour
-        n = 0
         for r in range(h):
-            first[r] = n
-            line = opened[r]
-            c = 0
-            while c < w:
-                colour = line[c] >= k
-                c0 = c
-                while c < w and (line[c] >= k) == colour:
-                    c += 1
-                start[n] = c0
-                end[n] = c - 1
-                row[n] = r
-                white[n] = colour
-                parent[n] = n
-                n += 1
-        first[h] = n
-        # join runs of adjacent rows: white 8-connected, black 4-connected
-        for r in range(1, h):
-            p = first[r - 1]
-            for i in range(first[r], first[r + 1]):
-                while p < first[r] and end[p] < start[i] - 1:
-                    p += 1
-                q = p
-                while q < first[r] and start[q] <= end[i] + 1:
-                    if white[q] == white[i]:
-                        if white[i] or (start[q] <= end[i] and end[q] >= start[i]):
-                            _union(parent, i, q)
-                    q += 1
-        for i in range(n):
-            border[i] = False
-            size[i] = 0
-            gap2[i] = np.inf
-            cmax[i] = -1
-            rmin[i] = h
-            rmax[i] = -1
-        for i in range(n):
-            if not white[i] and (row[i] == 0 or row[i] == h - 1 or start[i] == 0 or end[i] == w - 1):
-                border[_find(parent, i)] = True
-        # filling a hole joins the white on both sides of each of its runs: the component that
-        # encloses it and the islands inside it
-        for i in range(n):
-            if not white[i] and not border[_find(parent, i)]:
-                _union(parent, i - 1, i + 1)
-        # statistics per white component; a hole's runs go to the white run on their left
-        for i in range(n):
-            if white[i]:
-                root = _find(parent, i)
-            elif border[_find(parent, i)]:
-                continue
-            else:
-                root = _find(parent, i - 1)
-            size[root] += end[i] - start[i] + 1
-            g = _run_gap2(row[i], start[i], end[i], row0, col0, tip_col, tip_row)
-            if g < gap2[root]:
-                gap2[root] = g
-            cmax[root] = max(cmax[root], end[i])
-            rmin[root] = min(rmin[root], row[i])
-            rmax[root] = max(rmax[root], row[i])
+            for c in range(w):
+                mask[r, c] = opened[r, c] >= k
+        n = _label_runs(mask, True, start, end, row, white, parent, first, border)
+        _component_stats(n, True, start, end, row, white, parent, border, row0, col0, tip_col, tip_row,
+                         size, gap2, cmax, rmin, rmax)
         pixels = 0
         max_col = -1
         min_row = h + row0
@@ -437,9 +542,7 @@ def level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radi
         for i in range(n):
             if not white[i] or parent[i] != i:
                 continue
-            counted = gap2[i] <= seed2
-            if not counted and mouth and float(cmax[i] + col0) > tip_col:
-                counted = math.sqrt(gap2[i]) <= seed_radius + math.sqrt(size[i] / math.pi)
+            counted, _ = _counted(i, size, gap2, cmax, col0, tip_col, seed_radius, seed2, mouth)
             if counted:
                 pixels += size[i]
                 max_col = max(max_col, cmax[i] + col0)
@@ -481,3 +584,17 @@ def bootstrap_void_sizes(white, weights, thresholds, half_widths, open_px, row0,
         else:
             opened[:] = counts
         level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radius, seed2, mouth, out[b])
+
+
+@nb.njit(**_JIT)
+def overlaps(masks, mask, out):
+    """``out[t]`` = pixels white in both ``masks[t]`` (N, h, w) and ``mask`` (h, w)."""
+    nf, h, w = masks.shape
+    for t in range(nf):
+        total = 0
+        for r in range(h):
+            a = masks[t, r]
+            b = mask[r]
+            for c in range(w):
+                total += a[c] & b[c]
+        out[t] = total

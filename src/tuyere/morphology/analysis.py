@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from tuyere.errors import CaseError
+from tuyere.morphology import _kernels
 from tuyere.morphology.binarize import binarize
 from tuyere.morphology.measure import (
     VOID_RULES,
@@ -30,14 +31,15 @@ from tuyere.morphology.measure import (
     boundary_reach,
     default_seed_radius,
     estimate_pore_radius,
-    iou,
+    level_pick,
     measure_region,
+    open_counts,
     opened_white,
     pick_void,
     region_map,
     void_region,
 )
-from tuyere.morphology.probability import level_label, level_mask, level_rule, min_count
+from tuyere.morphology.probability import level_label, level_rule, min_count
 from tuyere.morphology.uncertainty import (
     BOOTSTRAP_SEED,
     DEFAULT_REPLICATES,
@@ -419,6 +421,15 @@ def _bbox(mask, margin, shape):
             slice(max(0, cols[0] - margin), min(w, cols[-1] + margin + 1)))
 
 
+def _ious(frame_voids, frame_area, void) -> np.ndarray:
+    """IoU of ``void`` with each frame's void (`measure.iou`): |a & b| / (|a| + |b| - |a & b|), NaN for 0 / 0."""
+    inter = np.empty(frame_voids.shape[0], np.int64)
+    _kernels.overlaps(frame_voids.view(np.uint8), void.view(np.uint8), inter)
+    union = frame_area + np.count_nonzero(void) - inter
+    with np.errstate(invalid="ignore"):
+        return np.where(union > 0, inter / np.where(union > 0, union, 1), np.nan)
+
+
 def _best_level(levels: dict):
     scored = [(v.mean_iou, -abs(v.level - 50.0), -v.level, v.level) for v in levels.values() if v.mean_iou is not None]
     if not scored:
@@ -560,9 +571,7 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
     binaries, thresholds, example = binarize_all(frames, names=names, workers=workers)
     n, h, w = binaries.shape
     tip = _check_tip(tip, (h, w))
-    counts = np.zeros((h, w), np.int32)
-    for b in binaries:
-        counts += b
+    counts = binaries.sum(axis=0, dtype=np.int32)
     if pore_radius_px is None:
         pore_radius_px = estimate_pore_radius(counts == n)
     rho = float(pore_radius_px)
@@ -577,7 +586,15 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
     # any frame" (the opening, the filling and both rules are monotone in the
     # mask): work on the frames inside its bounding box, with a margin of two
     # opening radii so that the opening there is exactly the full image's.
-    v_any = void_of(counts > 0, tip)
+    opened = open_counts(counts, rho) if n < 2 ** 15 else None       # every level's opening at once
+
+    def level_void(count, largest=False):
+        if opened is not None:
+            return level_pick(opened, count, tip, seed_radius=seed_r, rule=void_rule, largest=largest)
+        return pick_void(opened_white(counts >= count, pore_radius=rho), tip, seed_radius=seed_r, rule=void_rule,
+                         largest=largest)
+
+    v_any = level_void(1).region
     if v_any.any():
         crop = _bbox(v_any, 2 * int(math.ceil(rho)) + 3, (h, w))
     else:
@@ -586,27 +603,27 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
     tip_c = (tip[0] - cs.start, tip[1] - rs.start)
     ch, cw = rs.stop - rs.start, cs.stop - cs.start
 
+    frame_voids = np.zeros((n, ch, cw), bool)
+
     def frame_void(i):
-        if ch == 0 or cw == 0:
-            return np.zeros((0, 0), bool)
-        return void_of(binaries[i][crop], tip_c)
+        if ch and cw:
+            frame_voids[i] = void_of(binaries[i][crop], tip_c)
 
     with ThreadPoolExecutor(max_workers=workers or default_workers()) as pool:
-        fvoids = list(pool.map(frame_void, range(n)))
-    frame_voids = np.stack(fvoids) if n else np.zeros((0, ch, cw), bool)
+        list(pool.map(frame_void, range(n)))
+    frame_area = frame_voids.reshape(n, -1).sum(axis=1)
 
     results, voids = {}, {}
     for lv in level_list:
         key = level_label(lv)
         # the whole image: the largest region in front of the tuyere may lie
-        # outside the void's box
-        pick = pick_void(opened_white(level_mask(counts, n, lv), pore_radius=rho), tip, seed_radius=seed_r,
-                         rule=void_rule, largest=True)
+        # outside the void's box (the void itself lies inside it)
+        pick = level_void(min_count(n, lv), largest=True)
         full = pick.region
         voids[key] = full
-        sub = full[crop]
-        ious = np.array([iou(sub, fv) for fv in frame_voids]) if ch and cw else np.full(n, np.nan)
-        size = measure_region(full, tip=tip, mm_per_px=mm_per_px)
+        sub = np.ascontiguousarray(full[crop])
+        ious = _ious(frame_voids, frame_area, sub) if ch and cw else np.full(n, np.nan)
+        size = measure_region(sub, tip=tip, mm_per_px=mm_per_px, origin=(rs.start, cs.start))
         largest, warning = _largest_in_front(pick, size, tip=tip, mm_per_px=mm_per_px, pore_radius_px=rho,
                                              level=level_rule(lv))
         results[key] = LevelResult(lv, level_rule(lv), size, ious, region=pick.kind,
@@ -620,7 +637,7 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         reach = np.full((n, angles.size), np.nan)
 
     rule = dict(tip=tip, pore_radius=rho, seed_radius=seed_r, rule=void_rule)
-    areas = frame_voids.reshape(n, -1).sum(axis=1) if n else np.zeros(0)
+    areas = frame_area
     tau, sokal_window = autocorrelation_time(areas)
     bootstrap = None
     if replicates and n >= 2:

@@ -50,7 +50,6 @@ from scipy import ndimage as ndi
 
 from tuyere.morphology import _kernels
 
-_EIGHT = np.ones((3, 3), bool)
 
 
 def disc_half_widths(radius: float) -> np.ndarray:
@@ -96,6 +95,43 @@ def open_disc(mask, radius: float) -> np.ndarray:
     out = np.empty_like(mask)
     _kernels.dilate_disc(eroded, hw, out)
     return out
+
+
+def open_counts(counts, radius: float) -> np.ndarray:
+    """`open_disc` of every threshold of a count map at once: ``open_disc(counts >= k) == out >= k``.
+
+    A flat opening commutes with thresholds, so one grey opening (minimum
+    then maximum over the disc, the image edge as in `open_disc`) serves
+    every level.
+
+    Parameters
+    ----------
+    counts : ndarray of int, shape (H, W)
+        Non-negative, below 32768 (white frames per pixel).
+    radius : float
+        px; below 1 the counts are returned unchanged.
+
+    Returns
+    -------
+    opened : ndarray of int16, shape (H, W)
+    """
+    counts = np.ascontiguousarray(counts, dtype=np.int16)
+    if radius < 1:
+        return counts.copy()
+    out = np.empty_like(counts)
+    _kernels.grey_open_disc(counts, disc_half_widths(radius), out)
+    return out
+
+
+def level_pick(opened_counts, count: int, tip, *, seed_radius: float, rule: str = "mouth",
+               largest: bool = False) -> "VoidPick":
+    """The void of the pixels white in at least ``count`` frames: `pick_void` of ``opened_counts >= count``, filled.
+
+    The same as ``pick_void(opened_white(counts >= count, pore_radius=r), tip, ...)``
+    with ``opened_counts = open_counts(counts, r)``.
+    """
+    return _pick(np.asarray(opened_counts) >= count, tip, seed_radius=seed_radius, rule=rule, largest=largest,
+                 fill=True)
 
 
 #: The rules that choose the void among the opened white components (module docstring).
@@ -155,30 +191,31 @@ def pick_void(opened, tip, *, seed_radius: float, rule: str = "mouth", largest: 
     -------
     VoidPick
     """
+    return _pick(opened, tip, seed_radius=seed_radius, rule=rule, largest=largest, fill=False)
+
+
+def _pick(mask, tip, *, seed_radius: float, rule: str, largest: bool, fill: bool) -> VoidPick:
+    """`pick_void` of ``mask``, its holes filled first with ``fill`` (one pass over its row runs).
+
+    The components are those of `scipy.ndimage.label` (white 8-connected,
+    numbered in raster order); a component's gap is the smallest distance
+    from the tip to its pixel centres, computed per row run at the nearest
+    column, so the numbers are those of a pixel-by-pixel search.
+    """
     if rule not in VOID_RULES:
         raise ValueError(f"rule {rule!r}: one of {VOID_RULES} expected")
-    opened = np.asarray(opened, bool)
-    h, w = opened.shape
-    labels, n = ndi.label(opened, structure=_EIGHT)
-    if n == 0:
-        return VoidPick(np.zeros((h, w), bool), None, "none")
-    col, row = float(tip[0]), float(tip[1])
-    boxes = ndi.find_objects(labels)
-    gap2 = np.empty(n)
-    for i, (rs, cs) in enumerate(boxes):
-        yy, xx = np.ogrid[rs, cs]
-        gap2[i] = ((xx - col) ** 2 + (yy - row) ** 2)[labels[rs, cs] == i + 1].min()
-    gap = np.sqrt(gap2)
-    ahead = np.array([cs.stop - 1 > col for _, cs in boxes])
-    radius = np.sqrt(np.bincount(labels.ravel(), minlength=n + 1)[1:] / np.pi)
-    seeded = gap2 <= seed_radius ** 2
-    counted = seeded | (ahead & (gap <= seed_radius + radius)) if rule == "mouth" else seeded
-    region = np.concatenate([[False], counted])[labels]
-    kind = "+".join(k for k, found in (("tip", seeded.any()), ("lifted", (counted & ~seeded).any())) if found)
-    pick = dict(region=region, gap_px=float(gap[counted].min()) if counted.any() else None, kind=kind or "none")
-    if largest and ahead.any():
-        i = int(np.argmax(np.where(ahead, radius, -1.0)))
-        pick.update(largest=labels == i + 1, largest_gap_px=float(gap[i]), largest_radius_px=float(radius[i]))
+    mask = np.ascontiguousarray(mask, dtype=bool)
+    region = np.empty(mask.shape, bool)
+    big = np.empty(mask.shape if largest else (0, 0), bool)
+    info = np.zeros(8)
+    seed = float(seed_radius)
+    _kernels.pick_runs(mask, fill, float(tip[0]), float(tip[1]), seed, seed ** 2, rule == "mouth", largest,
+                       region, big, info)
+    kind = "+".join(k for k, found in (("tip", info[1] > 0), ("lifted", info[2] > 0)) if found) or "none"
+    pick = dict(region=region, gap_px=float(np.sqrt(info[0])) if math.isfinite(info[0]) else None, kind=kind)
+    if largest and info[3] > 0:
+        pick.update(largest=big, largest_gap_px=float(np.sqrt(info[4])),
+                    largest_radius_px=float(np.sqrt(info[5] / np.pi)))
     return VoidPick(**pick)
 
 
@@ -232,8 +269,8 @@ def void_region(white, tip, *, pore_radius: float, seed_radius: float | None = N
     """
     if seed_radius is None:
         seed_radius = default_seed_radius(pore_radius)
-    return pick_void(opened_white(white, pore_radius=pore_radius, fill=fill), tip,
-                     seed_radius=seed_radius, rule=rule).region
+    return _pick(open_disc(white, pore_radius), tip, seed_radius=seed_radius, rule=rule, largest=False,
+                 fill=fill).region
 
 
 def default_seed_radius(pore_radius: float) -> float:
@@ -284,7 +321,7 @@ class RegionSize:
         return d
 
 
-def measure_region(region, *, tip, mm_per_px: float) -> RegionSize:
+def measure_region(region, *, tip, mm_per_px: float, origin=(0, 0)) -> RegionSize:
     """Depth, height, area, H/D and centroid of a region.
 
     Parameters
@@ -293,6 +330,9 @@ def measure_region(region, *, tip, mm_per_px: float) -> RegionSize:
     tip : (float, float)
         (col, row) of the tuyere tip, px, row 0 at the top.
     mm_per_px : float
+    origin : (int, int)
+        (row, col) of ``region``'s first pixel in the image when it is a
+        crop holding the whole region; the tip is in image coordinates.
 
     Returns
     -------
@@ -309,6 +349,8 @@ def measure_region(region, *, tip, mm_per_px: float) -> RegionSize:
     """
     region = np.asarray(region, bool)
     rows, cols = np.nonzero(region)
+    if origin[0] or origin[1]:
+        rows, cols = rows + int(origin[0]), cols + int(origin[1])
     s = float(mm_per_px)
     if rows.size == 0:
         return RegionSize(0.0, 0.0, 0.0, None, None, 0)
