@@ -595,6 +595,37 @@ def overlaps(masks, mask, out):
         for r in range(h):
             a = masks[t, r]
             b = mask[r]
+            row = np.uint32(0)
             for c in range(w):
-                total += a[c] & b[c]
+                row += a[c] & b[c]
+            total += row
         out[t] = total
+
+
+@nb.njit(**_JIT)
+def region_moments(mask, out):
+    """Pixels, min row, max row, min col, max col, sum of rows, sum of cols of ``mask`` (int64, 7)."""
+    h, w = mask.shape
+    n = 0
+    r0, r1, c0, c1 = h, -1, w, -1
+    sr = 0
+    sc = 0
+    for r in range(h):
+        line = mask[r]
+        for c in range(w):
+            if line[c]:
+                n += 1
+                sr += r
+                sc += c
+                c0 = min(c0, c)
+                c1 = max(c1, c)
+                if r < r0:
+                    r0 = r
+                r1 = r
+    out[0] = n
+    out[1] = r0
+    out[2] = r1
+    out[3] = c0
+    out[4] = c1
+    out[5] = sr
+    out[6] = sc

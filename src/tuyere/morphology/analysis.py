@@ -423,8 +423,11 @@ def _bbox(mask, margin, shape):
 
 def _ious(frame_voids, frame_area, void) -> np.ndarray:
     """IoU of ``void`` with each frame's void (`measure.iou`): |a & b| / (|a| + |b| - |a & b|), NaN for 0 / 0."""
-    inter = np.empty(frame_voids.shape[0], np.int64)
-    _kernels.overlaps(frame_voids.view(np.uint8), void.view(np.uint8), inter)
+    inter = np.zeros(frame_voids.shape[0], np.int64)
+    if void.any():
+        rs, cs = _bbox(void, 0, void.shape)                # the overlap lies in the void's box
+        _kernels.overlaps(frame_voids[:, rs, cs].view(np.uint8), np.ascontiguousarray(void[rs, cs]).view(np.uint8),
+                          inter)
     union = frame_area + np.count_nonzero(void) - inter
     with np.errstate(invalid="ignore"):
         return np.where(union > 0, inter / np.where(union > 0, union, 1), np.nan)
@@ -447,8 +450,9 @@ def _largest_in_front(pick, size: RegionSize, *, tip, mm_per_px: float, pore_rad
     if pick.largest is None:
         return None, None
     s = mm_per_px
-    big = measure_region(pick.largest, tip=tip, mm_per_px=s)
-    counted = bool((pick.largest & pick.region).any())
+    box = _bbox(pick.largest, 0, pick.largest.shape)      # measured in its box: the same numbers, faster
+    big = measure_region(pick.largest[box], tip=tip, mm_per_px=s, origin=(box[0].start, box[1].start))
+    counted = bool((pick.largest[box] & pick.region[box]).any())
     out = {"depth_mm": _num(big.depth_mm), "height_mm": _num(big.height_mm), "area_mm2": _num(big.area_mm2),
            "gap_mm": _num(pick.largest_gap_px * s), "radius_mm": _num(pick.largest_radius_px * s),
            "counted": counted}

@@ -347,25 +347,26 @@ def measure_region(region, *, tip, mm_per_px: float, origin=(0, 0)) -> RegionSiz
     >>> s.depth_mm, s.height_mm, s.area_mm2, s.centroid_mm
     (9.0, 6.0, 48.0, (5.0, 0.0))
     """
-    region = np.asarray(region, bool)
-    rows, cols = np.nonzero(region)
-    if origin[0] or origin[1]:
-        rows, cols = rows + int(origin[0]), cols + int(origin[1])
+    region = np.ascontiguousarray(region, dtype=bool)
+    m = np.zeros(7, np.int64)      # pixels, min/max row, min/max col, sums of rows and cols (exact integers)
+    if region.size:
+        _kernels.region_moments(region, m)
+    n, r0, c0 = int(m[0]), int(origin[0]), int(origin[1])
     s = float(mm_per_px)
-    if rows.size == 0:
+    if n == 0:
         return RegionSize(0.0, 0.0, 0.0, None, None, 0)
     tc, tr = float(tip[0]), float(tip[1])
-    depth = max(0.0, (cols.max() + 0.5 - tc) * s)
-    height = float(rows.max() - rows.min() + 1) * s
-    cx = (cols.mean() - tc) * s
-    cy = (tr - rows.mean()) * s
+    depth = max(0.0, (int(m[4]) + c0 + 0.5 - tc) * s)
+    height = float(int(m[2]) - int(m[1]) + 1) * s
+    cx = (float(int(m[6]) + n * c0) / n - tc) * s      # the mean column: an exact sum over the count
+    cy = (tr - float(int(m[5]) + n * r0) / n) * s
     return RegionSize(
         depth_mm=float(depth),
         height_mm=height,
-        area_mm2=float(rows.size) * s * s,
+        area_mm2=float(n) * s * s,
         aspect=(height / depth) if depth > 0 else None,
         centroid_mm=(float(cx), float(cy)),
-        pixels=int(rows.size),
+        pixels=n,
     )
 
 
