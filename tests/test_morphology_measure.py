@@ -266,3 +266,18 @@ def test_open_counts_is_open_disc_at_every_threshold(radius):
     opened = open_counts(counts, radius)
     for k in range(1, 10):
         assert ((opened >= k) == open_disc(counts >= k, radius)).all(), k
+
+
+def test_open_disc_kernels_agree_with_int32_runs():
+    """Discs of 254 px and more use int32 row runs instead of uint8: the same erosion and dilation."""
+    from tuyere.morphology import _kernels
+    from tuyere.morphology.measure import disc_half_widths
+
+    rng = np.random.default_rng(3)
+    mask = ndi.binary_dilation(rng.random((70, 90)) < 0.03, iterations=3)
+    hw = disc_half_widths(6.5)
+    for kernel in (_kernels.erode_disc, _kernels.dilate_disc):
+        a, b = np.empty_like(mask), np.empty_like(mask)
+        kernel(mask, hw, np.empty(mask.shape, np.uint8), 255, a)
+        kernel(mask, hw, np.empty(mask.shape, np.int32), 1 << 30, b)
+        assert (a == b).all()

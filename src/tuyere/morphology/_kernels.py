@@ -69,82 +69,84 @@ def histogram_u8(gray, hist):
 
 
 @nb.njit(**_JIT)
-def _row_white_runs(mask, out):
-    """For each pixel, min horizontal distance (px) to a black pixel, -1 if black.
+def _row_white_runs(mask, out, cap):
+    """For each pixel, 1 + the largest ``k`` such that pixels ``c-k .. c+k`` of its row are all white.
 
-    ``out[r, c]`` is the largest ``k`` such that the pixels ``c-k .. c+k`` of
-    row ``r`` are all white; pixels beyond the image edge count as white.
+    0 for a black pixel; pixels beyond the image edge count as white; the
+    value saturates at ``cap``, more than any half width it is compared with
+    (255 in a uint8 ``out`` for discs below 254 px, else int32: `erode_disc`).
     """
     h, w = mask.shape
     big = 1 << 30
+    left = np.empty(w, np.int64)
     for r in range(h):
-        # distance to the nearest black pixel on the left (inclusive)
+        line = mask[r]
+        dst = out[r]
+        # distance to the nearest black pixel on the left, then on the right (inclusive)
         last = -big
         for c in range(w):
-            if not mask[r, c]:
+            if not line[c]:
                 last = c
-                out[r, c] = -1
-            else:
-                out[r, c] = c - last - 1
+            left[c] = c - last - 1
         last = big
         for c in range(w - 1, -1, -1):
-            if not mask[r, c]:
+            if not line[c]:
                 last = c
+                dst[c] = 0
             else:
-                d = last - c - 1
-                if d < out[r, c]:
-                    out[r, c] = d
+                d = min(left[c], last - c - 1)
+                dst[c] = min(d + 1, cap)
 
 
 @nb.njit(**_JIT)
 def _disc_hits(runs, half_widths, out, want_all):
     """Row-offset sweep shared by erosion and dilation.
 
-    ``ok[r, c] = all over k of runs[r + k, c] >= half_widths[k + R]`` (rows
-    beyond the image skipped). Written k-outer so that the inner loop runs
-    along contiguous rows. ``out = ok`` if ``want_all`` else ``not ok``.
+    ``ok[r, c] = all over k of runs[r + k, c] > half_widths[k + R]`` (rows
+    beyond the image skipped; ``runs`` from `_row_white_runs`, uint8). Written
+    k-outer so that the inner loop runs along contiguous rows.
+    ``out = ok`` if ``want_all`` else ``not ok``.
     """
     h, w = runs.shape
     rad = (half_widths.shape[0] - 1) // 2
     ok = np.ones((h, w), dtype=np.bool_)
     for k in range(-rad, rad + 1):
-        need = half_widths[k + rad]
+        need = runs.dtype.type(half_widths[k + rad])
         r0 = max(0, -k)
         r1 = min(h, h - k)
         for r in range(r0, r1):
             src = runs[r + k]
             dst = ok[r]
             for c in range(w):
-                dst[c] = dst[c] & (src[c] >= need)
+                dst[c] = dst[c] & (src[c] > need)
     for r in range(h):
         for c in range(w):
             out[r, c] = ok[r, c] if want_all else not ok[r, c]
 
 
 @nb.njit(**_JIT)
-def erode_disc(mask, half_widths, out):
+def erode_disc(mask, half_widths, runs, cap, out):
     """Binary erosion of ``mask`` by the disc whose row ``dy`` spans ``±half_widths[dy + R]``.
 
     Pixels outside the image count as white (a region that leaves the view
-    is not eroded from the image edge). ``out`` is (H, W) bool.
+    is not eroded from the image edge). ``out`` is (H, W) bool; ``runs`` an
+    (H, W) work array, uint8 for discs below 254 px (a quarter of the memory
+    traffic of int32) with ``cap`` 255, else int32 with a cap above any width.
     """
-    h, w = mask.shape
-    runs = np.empty((h, w), dtype=np.int32)
-    _row_white_runs(mask, runs)
+    _row_white_runs(mask, runs, cap)
     _disc_hits(runs, half_widths, out, True)
 
 
 @nb.njit(**_JIT)
-def dilate_disc(mask, half_widths, out):
-    """Binary dilation of ``mask`` by the same (symmetric) disc; outside = black."""
+def dilate_disc(mask, half_widths, runs, cap, out):
+    """Binary dilation of ``mask`` by the same (symmetric) disc; outside = black (``runs`` as `erode_disc`)."""
     h, w = mask.shape
     # dilation(A) = not erosion(not A), where outside(not A) = white = not outside(A)
     inv = np.empty((h, w), dtype=np.bool_)
     for r in range(h):
         for c in range(w):
             inv[r, c] = not mask[r, c]
-    runs = np.empty((h, w), dtype=np.int32)
-    _row_white_runs(inv, runs)
+    _row_white_runs(inv, runs, cap)
     _disc_hits(runs, half_widths, out, False)
 
 

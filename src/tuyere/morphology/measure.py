@@ -90,10 +90,13 @@ def open_disc(mask, radius: float) -> np.ndarray:
     if radius < 1:
         return mask.copy()
     hw = disc_half_widths(radius)
+    narrow = hw.max() < 254                      # uint8 row runs: a quarter of int32's memory traffic
+    runs = np.empty(mask.shape, np.uint8 if narrow else np.int32)
+    cap = 255 if narrow else 1 << 30
     eroded = np.empty_like(mask)
-    _kernels.erode_disc(mask, hw, eroded)
+    _kernels.erode_disc(mask, hw, runs, cap, eroded)
     out = np.empty_like(mask)
-    _kernels.dilate_disc(eroded, hw, out)
+    _kernels.dilate_disc(eroded, hw, runs, cap, out)
     return out
 
 
