@@ -3,9 +3,11 @@
 ``analyse(frames, mm_per_px=S, tip=(col, row))`` binarises every frame,
 counts white frames per pixel, finds the void at every level (pore-exclusion
 rule of `tuyere.morphology.measure`), measures it, scores it against every
-frame's void (IoU), picks the best level and measures the boundary's
-fluctuation by direction. `analyse_images` reads the frames from image
-files (`tuyere.runner.analyse_run` renders a run's particle snapshots first).
+frame's void (IoU), picks the best level, measures the boundary's
+fluctuation by direction, and gives every level 95 % intervals by a block
+bootstrap over the frames (`tuyere.morphology.uncertainty`).
+`analyse_images` reads the frames from image files
+(`tuyere.runner.analyse_run` renders a run's particle snapshots first).
 """
 
 from __future__ import annotations
