@@ -9,7 +9,8 @@ consecutive frames (wrapping at the end) with replacement, keeps ``N``
 frames, recomputes the count map ``sum_t w_t white_t`` (``w_t``: how often
 frame ``t`` was drawn) and measures every level's void again by the same
 rules (`tuyere.morphology.measure`, compiled in ``_kernels``). The interval
-is the 2.5 and 97.5 percentiles of the replicates.
+comes from the replicates just outside the central 95 %, their distance from
+the estimate scaled by the Bartlett factor below (`percentile_interval`).
 
 **The block length** comes from the integrated autocorrelation time of the
 per-frame void area ``a_t``,
@@ -18,17 +19,17 @@ per-frame void area ``a_t``,
 
 with Sokal's automatic window (the smallest ``M >= c tau(M)``, c = 5;
 A. D. Sokal, "Monte Carlo methods in statistical mechanics: foundations and
-new algorithms", Cargese lectures 1996, Sect. 3) and Wolff's correction of
-the bias that the mean subtraction leaves, ``tau (1 + (2M + 1) / N)``
-(U. Wolff, Comput. Phys. Commun. 156 (2004) 143, Eq. 49). ``tau`` is 1 for
+new algorithms", Cargese lectures 1996) and Wolff's correction of the bias
+that the mean subtraction leaves, ``tau (1 + (2M + 1) / N)`` (U. Wolff,
+"Monte Carlo errors with less errors", Comput. Phys. Commun. 156 (2004) 143). ``tau`` is 1 for
 independent frames and ``N / tau`` is the number of independent frames.
 The block is ``l = round(tau)`` frames (at least 1).
 
 **The Bartlett correction.** Blocks of ``l`` frames carry the correlation only
 through the triangular (Bartlett) window ``tau_B(l) = 1 + 2 sum_{k<l}
-(1 - k/l) rho(k)``: the block bootstrap variance is low by about ``G / l``
-(Kunsch, Ann. Statist. 17 (1989) 1217; Politis & White, Econometric Rev. 23
-(2004) 53). So the replicates' spread about the estimate is scaled by
+(1 - k/l) rho(k)``: the block bootstrap variance is low by about ``G / l``,
+``G = sum_k |k| rho(k)`` (Kunsch, Ann. Statist. 17 (1989) 1217; Politis &
+White, Econometric Rev. 23 (2004) 53). So the replicates' spread about the estimate is scaled by
 ``g = sqrt(tau / tau_B(l))`` (at least 1), both from the area's
 autocorrelation: ``[x - g (x - q_2.5), x + g (q_97.5 - x)]``. On AR(1)
 sequences with tau = 3 (docs/morphology.md) the coverage of 201 frames is
