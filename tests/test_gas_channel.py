@@ -45,7 +45,7 @@ def test_three_dimensional_run_with_z_invariant_input_equals_2d():
         e2 = 0.4 + 0.5 * rng.random((8, 12, 1))
         solver = GasSolver(grid, case)
         # tight solves: the test compares discretisations, not solver tolerances
-        solver.MOMENTUM_RTOL = solver.PRESSURE_RTOL = solver.PRESSURE_RTOL_NONFINAL = 1e-12
+        solver.MOMENTUM_RTOL = solver.PRESSURE_RTOL = solver.PRESSURE_RTOL_NONFINAL = solver.TURBULENCE_RTOL = 1e-12
         state = solver.initial_state(np.broadcast_to(e2, grid.shape))
         for _ in range(15):
             state = solver.step(state, 2e-3)

@@ -5,7 +5,16 @@ numba function from residual to answer: the systems are diagonally dominant
 (backward Euler, implicit upwind, implicit drag) and converge in a few to a
 few tens of iterations, so a Python-level solver (SciPy's GMRES) spent most
 of its time in call overhead and Arnoldi bookkeeping, not in arithmetic.
-Converged means the true residual ``||b - A x||_2 <= rtol ||b||_2``.
+
+Two tests of convergence, on the residual r = b - A x:
+
+- in norm (momentum): ``||r||_2 <= rtol ||b||_2``;
+- cell by cell, for a positive field (k, ε_t): ``|r_i| / a_ii <= rtol max(x_i, floor)``
+  in every cell, i.e. the Jacobi correction of each cell is at most ``rtol``
+  of the cell's own value. For an M-matrix (a_ii > 0, a_ij <= 0) with b >= 0,
+  which upwind advection, diffusion, the time term and implicit sinks give,
+  the error then obeys |x_i - x*_i| <= rtol κ x_i with κ = max_j a_jj x_j / b_j
+  (A⁻¹ D x <= κ x; docs/gas.md), whatever the field's range of values.
 """
 
 from __future__ import annotations
@@ -16,12 +25,18 @@ import numpy as np
 from numba import njit, prange
 
 
+@njit(cache=True, inline="always")
+def _u(i):
+    """An index as unsigned: numba then skips the wrap-around test of negative indices (2x on a product)."""
+    return np.uint64(i)
+
+
 @njit(cache=True, parallel=True)
 def _residual(indptr, indices, data, x, b, r):
     for i in prange(b.shape[0]):
         s = b[i]
-        for p in range(indptr[i], indptr[i + 1]):
-            s -= data[p] * x[indices[p]]
+        for p in range(_u(indptr[i]), _u(indptr[i + 1])):
+            s -= data[p] * x[_u(indices[p])]
         r[i] = s
 
 
@@ -29,9 +44,20 @@ def _residual(indptr, indices, data, x, b, r):
 def _matvec(indptr, indices, data, x, y):
     for i in prange(y.shape[0]):
         s = 0.0
-        for p in range(indptr[i], indptr[i + 1]):
-            s += data[p] * x[indices[p]]
+        for p in range(_u(indptr[i]), _u(indptr[i + 1])):
+            s += data[p] * x[_u(indices[p])]
         y[i] = s
+
+
+@njit(cache=True, parallel=True)
+def _inverse_diagonal(indptr, indices, data, dinv):
+    """dinv_i = 1 / a_ii (inf where the row has no diagonal entry)."""
+    for i in prange(dinv.shape[0]):
+        d = 0.0
+        for p in range(_u(indptr[i]), _u(indptr[i + 1])):
+            if indices[p] == i:
+                d += data[p]
+        dinv[i] = 1.0 / d if d != 0.0 else math.inf
 
 
 @njit(cache=True)
@@ -43,22 +69,35 @@ def _dot(a, b):  # serial: the same sum at any thread count
 
 
 @njit(cache=True)
-def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter):
+def _converged(r, x, dinv, tol, pointwise, floor):
+    """``||r|| <= tol``, or with ``pointwise`` ``|r_i dinv_i| <= tol max(x_i, floor)`` for all i (NaN fails)."""
+    if not pointwise:
+        return math.sqrt(_dot(r, r)) <= tol
+    for i in range(r.shape[0]):
+        if not abs(r[i] * dinv[i]) <= tol * max(x[i], floor):
+            return False
+    return True
+
+
+@njit(cache=True)
+def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter, pointwise=False, floor=0.0):
     """Solve A x = b in place from the guess ``x``; returns (iterations, converged).
 
     ``dinv``: 1 / diag(A) (the Jacobi preconditioner). Stops when
-    ``||b - A x|| <= rtol ||b||``, or after ``maxiter`` iterations, or on a
-    breakdown (ρ = 0 or ω = 0), the last two reported as not converged.
+    ``||b - A x|| <= rtol ||b||`` (with ``pointwise``: when
+    ``|b - A x|_i / a_ii <= rtol max(x_i, floor)`` in every cell), or after
+    ``maxiter`` iterations, or on a breakdown (ρ = 0 or ω = 0), the last two
+    reported as not converged.
     """
     n = b.shape[0]
     bnorm = math.sqrt(_dot(b, b))
     if bnorm == 0.0:
         x[:] = 0.0
         return 0, True
-    tol = rtol * bnorm
+    tol = rtol if pointwise else rtol * bnorm
     r = np.empty(n)
     _residual(indptr, indices, data, x, b, r)
-    if math.sqrt(_dot(r, r)) <= tol:
+    if _converged(r, x, dinv, tol, pointwise, floor):
         return 0, True
     r0 = r.copy()
     p = np.zeros(n)
@@ -84,7 +123,7 @@ def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter):
         for i in range(n):
             x[i] += alpha * y[i]
             s[i] = r[i] - alpha * v[i]
-        if math.sqrt(_dot(s, s)) <= tol:
+        if _converged(s, x, dinv, tol, pointwise, floor):
             return it, True
         for i in range(n):
             z[i] = dinv[i] * s[i]
@@ -94,15 +133,22 @@ def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter):
         for i in range(n):
             x[i] += omega * z[i]
             r[i] = s[i] - omega * t[i]
-        if math.sqrt(_dot(r, r)) <= tol:
+        if _converged(r, x, dinv, tol, pointwise, floor):
             return it, True
         rho = rho_new
     return maxiter, False
 
 
-def solve(A, b, x0, rtol, maxiter=500):
-    """BiCGSTAB of the CSR matrix ``A`` from ``x0``; returns (x, iterations, converged)."""
+def solve(A, b, x0, rtol, maxiter=500, *, floor=None):
+    """BiCGSTAB of the CSR matrix ``A`` from ``x0``; returns (x, iterations, converged).
+
+    Converged in norm, or, given ``floor``, cell by cell for a positive field
+    (values below ``floor`` judged as ``floor``): see the module docstring.
+    """
     x = np.array(x0, dtype=float, copy=True)
-    dinv = 1.0 / A.diagonal()
-    it, ok = bicgstab(A.indptr, A.indices, A.data, dinv, np.ascontiguousarray(b, dtype=float), x, rtol, maxiter)
+    dinv = np.empty(A.shape[0])
+    _inverse_diagonal(A.indptr, A.indices, A.data, dinv)
+    pointwise = floor is not None
+    it, ok = bicgstab(A.indptr, A.indices, A.data, dinv, np.ascontiguousarray(b, dtype=float), x, rtol, maxiter,
+                      pointwise, float(floor) if pointwise else 0.0)
     return x, it, ok

@@ -56,11 +56,12 @@ import numpy as np
 import pyamg
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import LinearOperator, cg, gmres
+from scipy.sparse.linalg import LinearOperator, gmres
 
 from tuyere.errors import CaseError, SimulationError
 from tuyere.gas import _kernels as K
 from tuyere.gas import linear
+from tuyere.gas.multigrid import AMGConjugateGradient
 from tuyere.gas.operators import divergence, face_average_axis, gradient_axis
 from tuyere.gas.state import GasState
 
@@ -131,9 +132,13 @@ class GasSolver:
     #: of the pressure solves before the last corrector (OpenFOAM's relTol of the non-final
     #: correctors): the last corrector's solve alone sets continuity
     PRESSURE_RTOL_NONFINAL = 1e-6
-    #: k and ε_t span many decades (inlet vs quiescent freeboard): a loose global tolerance
-    #: leaves the small values wrong, even negative
-    TURBULENCE_RTOL = 1e-11
+    #: k and ε_t span many decades (inlet vs quiescent freeboard), so their solves converge cell by
+    #: cell: each cell's Jacobi correction |r_i|/a_ii at most this fraction of the cell's own value
+    #: (`tuyere.gas.linear`; a test in norm leaves the small values wrong, even negative). Why 1e-6
+    #: is enough: docs/gas.md
+    TURBULENCE_RTOL = 1e-6
+    #: the test in norm of the GMRES fallback for k and ε_t (SciPy's GMRES has no cell-by-cell one)
+    TURBULENCE_FALLBACK_RTOL = 1e-11
 
     def __init__(self, grid, case, *, on_diverge=None):
         g = case.gas
@@ -209,7 +214,6 @@ class GasSolver:
             saved = self._P.copy()
             saved.data[:] = amg_matrix
             self._amg = self._hierarchy(saved)
-            self._amg.levels[0].A = self._P
         self._amg_iters = {float(rtol): int(n) for rtol, n in amg_iters}
 
     # ------------------------------------------------------------ checks
@@ -500,13 +504,19 @@ class GasSolver:
             t[sl] = np.where(out, top, t[sl])
         return t
 
-    def _solve_momentum(self, A, b, x0, what, state, rtol=None):
+    def _solve_momentum(self, A, b, x0, what, state, rtol=None, floor=None):
         """BiCGSTAB (compiled, Jacobi-preconditioned) from the last step's field; GMRES (SciPy) if it
-        breaks down or stalls. Returns (x, iterations)."""
+        breaks down or stalls. Returns (x, iterations).
+
+        Given ``floor``, the field is a positive one (k, ε_t) and converges cell by cell
+        (`tuyere.gas.linear.solve`); its GMRES fallback in norm to ``TURBULENCE_FALLBACK_RTOL``.
+        """
         rtol = rtol or self.MOMENTUM_RTOL
-        x, it, ok = linear.solve(A, b, x0, rtol)
+        x, it, ok = linear.solve(A, b, x0, rtol, floor=floor)
         if ok:
             return x, it
+        if floor is not None:
+            rtol = self.TURBULENCE_FALLBACK_RTOL
         dinv = 1.0 / A.diagonal()
         count = [it]
 
@@ -536,20 +546,22 @@ class GasSolver:
             self._fail(state, f"{what}: the linear solver did not converge (info {info})")
 
     def _hierarchy(self, matrix=None):
-        """Ruge–Stüben AMG of the pressure matrix (or ``matrix``) with a symmetric V-cycle of one forward
-        Gauss–Seidel sweep down and one backward sweep up (half the sweeps of PyAMG's default).
+        """Ruge–Stüben AMG (PyAMG) of the pressure matrix (or of ``matrix``, its values at an earlier
+        step) for the compiled CG (`tuyere.gas.multigrid`): a V-cycle of one forward Gauss–Seidel
+        sweep down and one backward sweep up (half the sweeps of PyAMG's default).
 
-        The hierarchy keeps the pressure matrix itself as its finest level, so that level
-        follows the later steps' values while the coarse levels stay those of the build.
+        The finest level is the pressure matrix itself, so that level follows the later steps'
+        values while the coarse levels stay those of the build.
         """
         matrix = self._P if matrix is None else matrix
         self._amg_matrix = matrix.data.copy()
-        return pyamg.ruge_stuben_solver(matrix, max_coarse=100,
-                                        presmoother=("gauss_seidel", {"sweep": "forward"}),
-                                        postsmoother=("gauss_seidel", {"sweep": "backward"}))
+        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=100,
+                                      presmoother=("gauss_seidel", {"sweep": "forward"}),
+                                      postsmoother=("gauss_seidel", {"sweep": "backward"}))
+        return AMGConjugateGradient(ml, self._P)
 
     def _solve_pressure(self, b, x0, state, rtol):
-        """CG (SciPy) preconditioned by a Ruge–Stüben AMG hierarchy (PyAMG) of an earlier matrix.
+        """CG preconditioned by a V-cycle of a Ruge–Stüben AMG hierarchy of an earlier matrix.
 
         The hierarchy is rebuilt when the iterations double over those of the first solve
         to the same ``rtol`` after its build (the PISO correctors solve to two tolerances).
@@ -557,22 +569,16 @@ class GasSolver:
         if self._amg is None:
             self._amg = self._hierarchy()
             self._amg_iters = {}
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        x, info = cg(self._P, b, x0=x0, rtol=rtol, atol=0.0, maxiter=100,
-                     M=self._amg.aspreconditioner(), callback=cb)
-        if info != 0:  # the old hierarchy no longer fits the matrix: rebuild and retry once
+        x, count, ok = self._amg.solve(b, x0, rtol, 100)
+        if not ok:  # the old hierarchy no longer fits the matrix: rebuild and retry once
             self._amg = self._hierarchy()
             self._amg_iters = {}
-            x, info = cg(self._P, b, x0=x0, rtol=rtol, atol=0.0, maxiter=300,
-                         M=self._amg.aspreconditioner(), callback=cb)
-        if count[0] > 2 * self._amg_iters.setdefault(rtol, max(count[0], 4)):
+            x, more, ok = self._amg.solve(b, x0, rtol, 300)
+            count += more
+        if count > 2 * self._amg_iters.setdefault(rtol, max(count, 4)):
             self._amg, self._amg_matrix = None, None
-        self._check_solution(x, info, self.grid.cells, "pressure", state, b)
-        return x, count[0]
+        self._check_solution(x, 0 if ok else count, self.grid.cells, "pressure", state, b)
+        return x, count
 
     def _turbulence(self, state, u, flux, e_new, e_old, dt, t_new):
         grid = self.grid
@@ -588,22 +594,25 @@ class GasSolver:
         G = np.minimum(G, PRODUCTION_LIMIT * e_t)
         k_in, eps_in = self.inlet_turbulence(t_new)
         eps_t = self._scalar(flux, e_new * (self.nu + state.nu_t / SIGMA_EPS), e_new, e_old, e_t, eps_in,
-                             e_new * C2 * e_t / k_old, e_new * C1 * e_t / k_old * G, wall, epsw, dt, "epsilon", state)
+                             e_new * C2 * e_t / k_old, e_new * C1 * e_t / k_old * G, wall, epsw, dt, "epsilon", state,
+                             EPS_MIN)
         eps_t = np.maximum(eps_t, EPS_MIN)
         k = self._scalar(flux, e_new * (self.nu + state.nu_t / SIGMA_K), e_new, e_old, k_old, k_in,
-                         e_new * eps_t / k_old, e_new * G, np.zeros(grid.shape, bool), epsw, dt, "k", state)
+                         e_new * eps_t / k_old, e_new * G, np.zeros(grid.shape, bool), epsw, dt, "k", state,
+                         K_MIN)
         k = np.maximum(k, K_MIN)
         nu_t = C_MU * k * k / eps_t
         nu_t[grid.blocked] = 0.0
         return k, eps_t, nu_t
 
-    def _scalar(self, flux, gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, dt, what, state):
+    def _scalar(self, flux, gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, dt, what, state, floor):
+        """Solve the implicit step of the positive scalar ``phi`` (k or ε_t, floored at ``floor`` after)."""
         grid = self.grid
         K.scalar_coefficients(flux[0], flux[1], flux[2], self._status[0], self._status[1], self._status[2],
                               gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, grid.blocked,
                               self._h, self._periodic, dt, self._ccoef, self._cb)
         K.fill_csr(self._S.data, self._Spos, self._ccoef)
-        x, it = self._solve_momentum(self._S, self._cb, phi.ravel(), what, state, self.TURBULENCE_RTOL)
+        x, it = self._solve_momentum(self._S, self._cb, phi.ravel(), what, state, self.TURBULENCE_RTOL, floor)
         self._last_scalar_iters[what] = it
         return x.reshape(grid.shape)
 
