@@ -2,6 +2,7 @@
 
 import re
 
+import numba
 import numpy as np
 import pytest
 
@@ -189,3 +190,23 @@ def test_run_with_a_grid_that_misses_the_opening_stops_before_settling(tmp_path,
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("error: gas.cells: ") and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_jet_is_bit_for_bit_the_same_at_any_thread_count():
+    """The solvers' sums run serially in a fixed order (rows in parallel): 1 thread gives the run of N."""
+    threads = numba.config.NUMBA_NUM_THREADS
+    if threads < 2:
+        pytest.skip("NUMBA_NUM_THREADS=1: no second thread to compare with")
+    case = load_case("tiny", ["gas.cells=[54, 90, 2]"])  # 9720 cells: the pressure's products in parallel too
+    before = numba.get_num_threads()
+    runs = []
+    try:
+        for n in (1, threads):
+            numba.set_num_threads(n)
+            runs.append(run_jet(case, height=0.45, steps=12)[2])
+    finally:
+        numba.set_num_threads(before)
+    one, many = runs
+    for name in ("p", "k", "epsilon_turb", "nu_t"):
+        assert np.array_equal(getattr(one, name), getattr(many, name)), name
+    assert all(np.array_equal(a, b) for a, b in zip(one.u, many.u))
