@@ -7,7 +7,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import cg
 
-from tuyere.gas.multigrid import PARALLEL_ROWS, AMGConjugateGradient
+from tuyere.gas.linear import PARALLEL_ROWS
+from tuyere.gas.multigrid import AMGConjugateGradient
 
 SMOOTHERS = dict(presmoother=("gauss_seidel", {"sweep": "forward"}),
                  postsmoother=("gauss_seidel", {"sweep": "backward"}))

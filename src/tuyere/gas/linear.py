@@ -25,28 +25,64 @@ import numpy as np
 from numba import njit, prange
 
 
+#: matrices with more rows than this multiply in parallel (below, starting the threads costs more)
+PARALLEL_ROWS = 4096
+#: what `product` writes: y = M x, y += M x, y = base - M x
+SET, ADD, RESIDUAL = 0, 1, 2
+
+
 @njit(cache=True, inline="always")
 def _u(i):
     """An index as unsigned: numba then skips the wrap-around test of negative indices (2x on a product)."""
     return np.uint64(i)
 
 
-@njit(cache=True, parallel=True)
-def _residual(indptr, indices, data, x, b, r):
-    for i in prange(b.shape[0]):
-        s = b[i]
-        for p in range(_u(indptr[i]), _u(indptr[i + 1])):
-            s -= data[p] * x[_u(indices[p])]
-        r[i] = s
+@njit(cache=True, inline="always")
+def _row(indptr, indices, data, x, base, y, i, mode):
+    s = 0.0
+    for p in range(_u(indptr[i]), _u(indptr[i + 1])):
+        s += data[p] * x[_u(indices[p])]
+    if mode == SET:
+        y[i] = s
+    elif mode == ADD:
+        y[i] += s
+    else:
+        y[i] = base[i] - s
 
 
 @njit(cache=True, parallel=True)
-def _matvec(indptr, indices, data, x, y):
+def _product_parallel(indptr, indices, data, x, base, y, mode):
     for i in prange(y.shape[0]):
+        _row(indptr, indices, data, x, base, y, i, mode)
+
+
+@njit(cache=True)
+def _product_serial(indptr, indices, data, x, base, y, mode):
+    for i in range(y.shape[0]):
+        _row(indptr, indices, data, x, base, y, i, mode)
+
+
+@njit(cache=True)
+def product(M, x, base, y, mode):
+    """y = M x (SET), y += M x (ADD) or y = base - M x (RESIDUAL), for M a CSR triple (indptr, indices, data).
+
+    Each row sums from zero in the order of its entries, as SciPy's ``M @ x``
+    (so ``b - M @ x`` is the RESIDUAL to the bit); rows run in parallel above
+    `PARALLEL_ROWS`, the same sums at any thread count.
+    """
+    if y.shape[0] > PARALLEL_ROWS:
+        _product_parallel(M[0], M[1], M[2], x, base, y, mode)
+    else:
+        _product_serial(M[0], M[1], M[2], x, base, y, mode)
+
+
+@njit(cache=True, parallel=True)
+def _row_sums(indptr, data, out):
+    for i in prange(out.shape[0]):
         s = 0.0
         for p in range(_u(indptr[i]), _u(indptr[i + 1])):
-            s += data[p] * x[_u(indices[p])]
-        y[i] = s
+            s += data[p]
+        out[i] = s
 
 
 @njit(cache=True, parallel=True)
@@ -80,10 +116,10 @@ def _converged(r, x, dinv, tol, pointwise, floor):
 
 
 @njit(cache=True)
-def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter, pointwise=False, floor=0.0):
+def bicgstab(indptr, indices, data, b, x, rtol, maxiter, pointwise=False, floor=0.0):
     """Solve A x = b in place from the guess ``x``; returns (iterations, converged).
 
-    ``dinv``: 1 / diag(A) (the Jacobi preconditioner). Stops when
+    Preconditioned by 1 / diag(A) (Jacobi). Stops when
     ``||b - A x|| <= rtol ||b||`` (with ``pointwise``: when
     ``|b - A x|_i / a_ii <= rtol max(x_i, floor)`` in every cell), or after
     ``maxiter`` iterations, or on a breakdown (ρ = 0 or ω = 0), the last two
@@ -95,10 +131,16 @@ def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter, pointwise=False, 
         x[:] = 0.0
         return 0, True
     tol = rtol if pointwise else rtol * bnorm
+    M = (indptr, indices, data)
     r = np.empty(n)
-    _residual(indptr, indices, data, x, b, r)
+    product(M, x, b, r, RESIDUAL)
+    dinv = np.empty(n)
+    if pointwise:
+        _inverse_diagonal(indptr, indices, data, dinv)
     if _converged(r, x, dinv, tol, pointwise, floor):
-        return 0, True
+        return 0, True  # the guess (the last step's field) is often good enough already
+    if not pointwise:
+        _inverse_diagonal(indptr, indices, data, dinv)
     r0 = r.copy()
     p = np.zeros(n)
     v = np.zeros(n)
@@ -115,7 +157,7 @@ def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter, pointwise=False, 
         for i in range(n):
             p[i] = r[i] + beta * (p[i] - omega * v[i])
             y[i] = dinv[i] * p[i]
-        _matvec(indptr, indices, data, y, v)
+        product(M, y, v, v, SET)
         rv = _dot(r0, v)
         if rv == 0.0:
             return it - 1, False
@@ -127,7 +169,7 @@ def bicgstab(indptr, indices, data, dinv, b, x, rtol, maxiter, pointwise=False, 
             return it, True
         for i in range(n):
             z[i] = dinv[i] * s[i]
-        _matvec(indptr, indices, data, z, t)
+        product(M, z, t, t, SET)
         tt = _dot(t, t)
         omega = _dot(t, s) / tt if tt > 0.0 else 0.0
         for i in range(n):
@@ -146,9 +188,22 @@ def solve(A, b, x0, rtol, maxiter=500, *, floor=None):
     (values below ``floor`` judged as ``floor``): see the module docstring.
     """
     x = np.array(x0, dtype=float, copy=True)
-    dinv = np.empty(A.shape[0])
-    _inverse_diagonal(A.indptr, A.indices, A.data, dinv)
     pointwise = floor is not None
-    it, ok = bicgstab(A.indptr, A.indices, A.data, dinv, np.ascontiguousarray(b, dtype=float), x, rtol, maxiter,
+    it, ok = bicgstab(A.indptr, A.indices, A.data, np.ascontiguousarray(b, dtype=float), x, rtol, maxiter,
                       pointwise, float(floor) if pointwise else 0.0)
     return x, it, ok
+
+
+def residual(A, x, b):
+    """b - A x for the CSR matrix ``A`` (SciPy's ``b - A @ x`` to the bit, without the temporary)."""
+    r = np.empty(A.shape[0])
+    product((A.indptr, A.indices, A.data), np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(b, dtype=float),
+            r, RESIDUAL)
+    return r
+
+
+def row_sums(A):
+    """Σ_j a_ij of each row of the CSR matrix ``A`` (SciPy's ``A @ ones`` to the bit)."""
+    out = np.empty(A.shape[0])
+    _row_sums(A.indptr, A.data, out)
+    return out

@@ -9,8 +9,10 @@ gas uses: one forward Gauss–Seidel sweep on the way down, one backward sweep o
 the way up, the pseudo-inverse on the coarsest level. The iterates agree to
 round-off (the dot products sum in another order; PyAMG's kernels are
 otherwise repeated term by term). What it saves is the Python between the
-compiled kernels: a V-cycle over 7 levels was ~40 calls into C++ and ~60 NumPy
-temporaries.
+compiled kernels (a V-cycle over the gas's 6 levels was ~35 calls into C++
+and as many NumPy temporaries) and SciPy's CG around it: on the paper-slot
+pressure matrix one V-cycle takes 2.0 ms instead of 2.8 ms, the whole solve
+0.7 of the time (docs/gas.md); the rest is arithmetic.
 
 Every sum runs serially in a fixed order (a matrix-vector product runs its rows
 in parallel, each row's sum serial), so the answer is the same at any thread
@@ -24,61 +26,10 @@ import math
 import numba
 import numpy as np
 import scipy.linalg
-from numba import njit, prange
+from numba import njit
 from numba.typed import List
 
-#: matrices with more rows than this multiply in parallel (below, starting the threads costs more)
-PARALLEL_ROWS = 4096
-#: what `_product` writes: y = M x, y += M x, y = base - M x
-SET, ADD, RESIDUAL = 0, 1, 2
-
-
-@njit(cache=True, inline="always")
-def _u(i):
-    """An index as unsigned: numba then skips the wrap-around test of negative indices (2x on a product)."""
-    return np.uint64(i)
-
-
-@njit(cache=True)
-def _dot(a, b):  # serial: the same sum at any thread count
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
-
-
-@njit(cache=True, inline="always")
-def _row(indptr, indices, data, x, base, y, i, mode):
-    s = 0.0
-    for p in range(_u(indptr[i]), _u(indptr[i + 1])):
-        s += data[p] * x[_u(indices[p])]
-    if mode == SET:
-        y[i] = s
-    elif mode == ADD:
-        y[i] += s
-    else:
-        y[i] = base[i] - s
-
-
-@njit(cache=True, parallel=True)
-def _product_parallel(indptr, indices, data, x, base, y, mode):
-    for i in prange(y.shape[0]):
-        _row(indptr, indices, data, x, base, y, i, mode)
-
-
-@njit(cache=True)
-def _product_serial(indptr, indices, data, x, base, y, mode):
-    for i in range(y.shape[0]):
-        _row(indptr, indices, data, x, base, y, i, mode)
-
-
-@njit(cache=True)
-def _product(M, x, base, y, mode):
-    """y = M x (SET), y += M x (ADD) or y = base - M x (RESIDUAL); M a CSR triple (indptr, indices, data)."""
-    if y.shape[0] > PARALLEL_ROWS:
-        _product_parallel(M[0], M[1], M[2], x, base, y, mode)
-    else:
-        _product_serial(M[0], M[1], M[2], x, base, y, mode)
+from tuyere.gas.linear import ADD, RESIDUAL, SET, _dot, _u, product
 
 
 @njit(cache=True)
@@ -113,8 +64,8 @@ def vcycle(A, R, P, coarse_inverse, x, b, r):
     for lv in range(L - 1):  # down: pre-smooth, restrict the residual
         x[lv][:] = 0.0
         _gauss_seidel(A[lv], x[lv], b[lv], True)
-        _product(A[lv], x[lv], b[lv], r[lv], RESIDUAL)
-        _product(R[lv], r[lv], b[lv + 1], b[lv + 1], SET)
+        product(A[lv], x[lv], b[lv], r[lv], RESIDUAL)
+        product(R[lv], r[lv], b[lv + 1], b[lv + 1], SET)
     bc, xc = b[L - 1], x[L - 1]
     for i in range(xc.shape[0]):  # the coarsest level
         s = 0.0
@@ -122,7 +73,7 @@ def vcycle(A, R, P, coarse_inverse, x, b, r):
             s += coarse_inverse[i, j] * bc[j]
         xc[i] = s
     for lv in range(L - 2, -1, -1):  # up: add the coarse correction, post-smooth
-        _product(P[lv], x[lv + 1], x[lv], x[lv], ADD)
+        product(P[lv], x[lv + 1], x[lv], x[lv], ADD)
         _gauss_seidel(A[lv], x[lv], b[lv], False)
 
 
@@ -142,7 +93,7 @@ def amg_cg(A, R, P, coarse_inverse, x_work, b_work, r_work, b, x, rtol, maxiter)
         return 0, True
     tol = rtol * bnorm
     r, z = b_work[0], x_work[0]  # the cycle's right-hand side is the residual; its answer z = M r
-    _product(A[0], x, b, r, RESIDUAL)
+    product(A[0], x, b, r, RESIDUAL)
     p = np.empty(n)
     q = np.empty(n)
     rho_prev = 1.0
@@ -157,7 +108,7 @@ def amg_cg(A, R, P, coarse_inverse, x_work, b_work, r_work, b, x, rtol, maxiter)
                 p[i] = beta * p[i] + z[i]
         else:
             p[:] = z
-        _product(A[0], p, p, q, SET)
+        product(A[0], p, p, q, SET)
         alpha = rho / _dot(p, q)
         for i in range(n):
             x[i] += alpha * p[i]

@@ -396,7 +396,7 @@ class GasSolver:
         p_out = self.p_out / rho
 
         # ---- momentum predictor
-        diag, b0s, fixv, u_star, mom_it = [], [], [], [], []
+        diag, b0s, u_star, mom_it = [], [], [], []
         for a in range(3):
             m = self._mom[a]
             perm = m["perm"]
@@ -406,52 +406,56 @@ class GasSolver:
             if face_sink is not None:
                 spf = spf + face_sink.coefficient[a] / rho
                 suf = suf + face_sink.source[a] / rho
+            u_old = _frame(a, state.u[a])
             K.momentum_coefficients(
-                _frame(a, state.u[a]), _frame(a, flux[a]), _frame(a, flux[perm[1]]), _frame(a, flux[perm[2]]),
-                _frame(a, ef_new[a]), _frame(a, ef_old[a]), _frame(a, state.u[a]), m["status"], _frame(a, fv),
+                u_old, _frame(a, flux[a]), _frame(a, flux[perm[1]]), _frame(a, flux[perm[2]]),
+                _frame(a, ef_new[a]), _frame(a, ef_old[a]), u_old, m["status"], _frame(a, fv),
                 _frame(a, e_new), _frame(a, nu_eff), _frame(a, state.k), m["blocked"], _frame(a, spf),
                 _frame(a, suf), m["h"], m["bc"], m["slot"], m["rid"], dt, self.nu, self.turbulent,
                 m["coef"], m["b0"])
             K.fill_csr(m["A"].data, m["pos"], m["coef"])
             # consistent (SIMPLEC-like) diagonal d = a_P - Σ a_nb, the row sum: the time, sink and
             # wall terms and the net outflow, which the neighbours cannot balance
-            aP = m["A"] @ np.ones(m["A"].shape[0])
+            aP = linear.row_sums(m["A"])
             floor = 0.5 * V / dt * ef_new[a].ravel()
             aP = np.where(self._status[a].ravel() == _FIXED, 1.0, np.maximum(aP, floor))
             rhs = m["b0"] + V * self._pressure_term(p_kin, p_out, ef_new[a], a).ravel()
             x, it = self._solve_momentum(m["A"], rhs, state.u[a].ravel(), f"momentum {'xyz'[a]}", state)
             diag.append(aP)
             b0s.append(m["b0"].copy())
-            fixv.append(fv)
             u_star.append(x)
             mom_it.append(it)
 
-        # ---- PISO correctors
+        # ---- PISO correctors: the pressure equation Σ_f c_f (p_c - p_nb) = -V ∂e/∂t - V ∇·(e û) + outlet terms
+        # has the same matrix in every corrector (c_f from the momentum diagonal); only û changes
+        coefs = []
+        for a in range(3):
+            st = self._status[a]
+            c = grid.face_area(a) * V * (ef_new[a] * self._pressure_weight(ef_new[a])) / (
+                diag[a].reshape(st.shape) * grid.spacing[a])
+            coefs.append(np.where(st == _SOLVED, c, np.where(st == _OUTFLOW, 2.0 * c, 0.0)))
+        outlet_terms = []
+        for a in range(3):
+            if grid.bc[a][1] == K.OUTLET:
+                sl = [slice(None)] * 3
+                sl[a] = -1
+                outlet_terms.append((tuple(sl), coefs[a][tuple(sl)] * p_out))
+        K.pressure_coefficients(coefs[0], coefs[1], coefs[2], grid.blocked, np.array(grid.shape, np.int64),
+                                self._periodic, self._pin, self._ccoef)
+        K.fill_csr(self._P.data, self._Ppos, self._ccoef)
         u = u_star
         p_it = []
         dedt = (e_new - e_old) / dt if self.void_rate else 0.0
         for corrector in range(self.N_CORRECTORS):
-            uhat, coefs = [], []
+            uhat = []
             for a in range(3):
                 A = self._mom[a]["A"]
                 # d û = b - Σ_nb a_nb (u_P - u_nb) = b + d u - A u
-                uh = (u[a] + (b0s[a] - A @ u[a]) / diag[a]).reshape(grid.face_shape(a))
-                uhat.append(uh)
-                st = self._status[a]
-                c = grid.face_area(a) * V * (ef_new[a] * self._pressure_weight(ef_new[a])) / (
-                    diag[a].reshape(st.shape) * grid.spacing[a])
-                c = np.where(st == _SOLVED, c, np.where(st == _OUTFLOW, 2.0 * c, 0.0))
-                coefs.append(c)
+                uhat.append((u[a] + linear.residual(A, u[a], b0s[a]) / diag[a]).reshape(grid.face_shape(a)))
             rhs = -V * dedt - V * divergence(grid, [ef_new[a] * uhat[a] for a in range(3)])
-            for a in range(3):
-                if grid.bc[a][1] == K.OUTLET:
-                    sl = [slice(None)] * 3
-                    sl[a] = -1
-                    rhs[tuple(sl)] += coefs[a][tuple(sl)] * p_out
+            for sl, term in outlet_terms:
+                rhs[sl] += term
             rhs[grid.blocked] = 0.0
-            K.pressure_coefficients(coefs[0], coefs[1], coefs[2], grid.blocked, np.array(grid.shape, np.int64),
-                                    self._periodic, self._pin, self._ccoef)
-            K.fill_csr(self._P.data, self._Ppos, self._ccoef)
             final = corrector == self.N_CORRECTORS - 1
             p_flat, it = self._solve_pressure(rhs.ravel(), p_kin.ravel(), state,
                                               self.PRESSURE_RTOL if final else self.PRESSURE_RTOL_NONFINAL)
