@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from tuyere.gas import GasGrid
+from tuyere.gas import _kernels as K
 from tuyere.gas.operators import divergence, face_average, gradient
 
 
@@ -39,3 +40,24 @@ def test_face_average_of_linear_field_is_exact_inside(grid):
     xf = grid.face_centres(0)
     Xf, Yf, _ = np.meshgrid(*xf, indexing="ij")
     np.testing.assert_allclose(ex[1:-1], linear(Xf, Yf, 0)[1:-1], rtol=1e-12)
+
+
+def test_pressure_term_of_linear_field_is_exact_on_every_open_face(grid):
+    """-w ∂P/∂x_a (the momentum's pressure term): exact for a linear P, on the outlet faces too when the
+    outlet pressure is P's value there, half a cell above the last cell; 0 on fixed faces."""
+    X, Y, Z = np.meshgrid(*grid.centres(), indexing="ij")
+    p = linear(X, Y, 0 * Z)
+    for a, slope in enumerate((3.0, -1.5, 0.0)):
+        st = grid.face_status(a)
+        w = 0.5 + np.random.default_rng(a).random(grid.face_shape(a))
+        t = np.empty(grid.face_shape(a))
+        outlet = grid.bc[a][1] == K.OUTLET
+        K.pressure_term(p, w, st, a, grid.periodic(a), outlet, grid.spacing[a], 0.0, t)
+        assert (st == K.SOLVED).any()
+        np.testing.assert_allclose(t[st == K.SOLVED], (-w * slope)[st == K.SOLVED], rtol=1e-12, atol=1e-12)
+        assert np.all(t[st == K.FIXED] == 0.0)
+        if outlet:  # the top faces (a = 1), one x column at a time: p_out = P(x, y = 1)
+            for i, x in enumerate(grid.centres()[0]):
+                K.pressure_term(p, w, st, a, False, True, grid.spacing[a], linear(x, 1.0, 0.0), t)
+                assert np.all(st[i, -1, :] == K.OUTFLOW)
+                np.testing.assert_allclose(t[i, -1, :], -w[i, -1, :] * slope, rtol=1e-12)

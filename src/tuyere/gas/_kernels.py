@@ -318,6 +318,38 @@ def pressure_coefficients(c0, c1, c2, blocked, shape, periodic, pin, coef):
         coef[pin, 0] += coef[pin, 0]
 
 
+@njit(cache=True, parallel=True)
+def pressure_term(p, w, status, axis, periodic, outlet, h, p_out, out):
+    """-w ∂P/∂x_a on the faces normal to ``axis`` (canonical frame, kinematic): -w (P_R - P_L)/h.
+
+    0 on FIXED faces; on the OUTFLOW faces of an ``outlet`` high end, where the
+    outlet pressure ``p_out`` lies half a cell above the last cell,
+    -w (p_out - P_L)/(h/2). ``periodic``: the faces wrap (face 0 between the
+    last and the first cell).
+    """
+    F0, F1, F2 = out.shape
+    n = p.shape[axis]
+    for i0 in prange(F0):
+        i = np.int64(i0)  # prange indices are unsigned; keep index arithmetic signed
+        for j in range(F1):
+            for k in range(F2):
+                if status[i, j, k] == FIXED:
+                    out[i, j, k] = 0.0
+                    continue
+                m = i if axis == 0 else (j if axis == 1 else k)
+                lo = m - 1 if m > 0 else n - 1  # the cell below the face (wrapping when periodic)
+                if axis == 0:
+                    pl = p[lo, j, k]
+                elif axis == 1:
+                    pl = p[i, lo, k]
+                else:
+                    pl = p[i, j, lo]
+                if outlet and not periodic and m == n:
+                    out[i, j, k] = -w[i, j, k] * (p_out - pl) / (0.5 * h)
+                else:
+                    out[i, j, k] = -w[i, j, k] * ((p[i, j, k] - pl) / h)
+
+
 @njit(cache=True)
 def scalar_coefficients(f0, f1, f2, s0, s1, s2, gamma, e_new, e_old, phi_old, phi_in,
                         sp, su, fixed, fixval, blocked, h, periodic, dt, coef, b0):

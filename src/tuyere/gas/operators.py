@@ -61,15 +61,3 @@ def face_average_axis(grid, cell, axis: int) -> np.ndarray:
     K.face_average(_frame(axis, np.asarray(cell, float)), _frame(axis, grid.blocked), grid.periodic(axis),
                    np.moveaxis(f, axis, 0))
     return f
-
-
-def gradient_axis(grid, p, axis: int) -> np.ndarray:
-    """`gradient` along one axis only."""
-    h = grid.spacing[axis]
-    if grid.periodic(axis):
-        return (p - np.roll(p, 1, axis=axis)) / h
-    g = np.zeros(grid.face_shape(axis))
-    sl = [slice(None)] * 3
-    sl[axis] = slice(1, -1)
-    g[tuple(sl)] = np.diff(p, axis=axis) / h
-    return g

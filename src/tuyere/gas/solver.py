@@ -62,7 +62,7 @@ from tuyere.errors import CaseError, SimulationError
 from tuyere.gas import _kernels as K
 from tuyere.gas import linear
 from tuyere.gas.multigrid import AMGConjugateGradient
-from tuyere.gas.operators import divergence, face_average_axis, gradient_axis
+from tuyere.gas.operators import divergence, face_average_axis
 from tuyere.gas.state import GasState
 
 C_MU, C1, C2, SIGMA_K, SIGMA_EPS = 0.09, 1.44, 1.92, 1.0, 1.3
@@ -181,6 +181,7 @@ class GasSolver:
                 coef=np.empty((mat.shape[0], 7)), b0=np.empty(mat.shape[0])))
         self._P, self._Ppos = _structure(grid.shape, self._periodic)
         self._S, self._Spos = _structure(grid.shape, self._periodic)
+        self._ones = [np.ones(grid.face_shape(a)) for a in range(3)]  # w = 1 of model B's pressure term
         self._ccoef = np.empty((grid.cells, 7))
         self._cb = np.empty(grid.cells)
         fluid = np.flatnonzero(~grid.blocked.ravel())
@@ -495,17 +496,10 @@ class GasSolver:
 
     def _pressure_term(self, p, p_out, ef, a):
         """-w ∂P/∂x_a at the faces (kinematic), 0 on fixed faces; outlet faces see p_out half a cell up."""
-        st = self._status[a]
-        w = self._pressure_weight(ef)
-        t = -w * gradient_axis(self.grid, p, a)
-        t[st == _FIXED] = 0.0
-        if self.grid.bc[a][1] == K.OUTLET:
-            sl = [slice(None)] * 3
-            sl[a] = -1
-            sl = tuple(sl)
-            out = st[sl] == _OUTFLOW
-            top = -np.broadcast_to(w, ef.shape)[sl] * (p_out - np.take(p, -1, axis=a)) / (0.5 * self.grid.spacing[a])
-            t[sl] = np.where(out, top, t[sl])
+        w = ef if self.pressure_weighted else self._ones[a]
+        t = np.empty(self.grid.face_shape(a))
+        K.pressure_term(p, w, self._status[a], a, self.grid.periodic(a), self.grid.bc[a][1] == K.OUTLET,
+                        self.grid.spacing[a], p_out, t)
         return t
 
     def _solve_momentum(self, A, b, x0, what, state, rtol=None, floor=None):
