@@ -113,7 +113,7 @@ def test_answer_is_the_same_at_any_thread_count():
     threads = numba.config.NUMBA_NUM_THREADS
     if threads < 2:
         pytest.skip("NUMBA_NUM_THREADS=1: no second thread to compare with")
-    A = jumpy_poisson((30, 40, 6))
+    A = jumpy_poisson((40, 64, 40))
     assert A.shape[0] > PARALLEL_ROWS  # the products run in parallel
     ml = hierarchy(A)
     b = np.random.default_rng(4).standard_normal(A.shape[0])

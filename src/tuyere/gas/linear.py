@@ -25,8 +25,11 @@ import numpy as np
 from numba import njit, prange
 
 
-#: matrices with more rows than this multiply in parallel (below, starting the threads costs more)
-PARALLEL_ROWS = 4096
+#: matrices with more rows than this multiply in parallel. Below, a product takes under ~0.5 ms and
+#: the threads cost more than they save: on the paper-slot grid (32 000 rows) the bench ran 10-25 %
+#: faster with serial products on the project's 2 shared cores (docs/gas.md), where a parallel
+#: region waits for a core another job holds; larger grids split their products
+PARALLEL_ROWS = 100_000
 #: what `product` writes: y = M x, y += M x, y = base - M x
 SET, ADD, RESIDUAL = 0, 1, 2
 
