@@ -42,9 +42,12 @@ the consistent (SIMPLEC-like) diagonal d = a_P - Σ a_nb, so that terms the
 neighbours balance (e.g. diffusion along a z-invariant direction) do not
 enter the splitting: a z-invariant 3D run equals the 2D run to round-off.
 Linear systems: compiled Jacobi-preconditioned BiCGSTAB (`tuyere.gas.linear`,
-SciPy's GMRES as the fallback) for the momentum and the turbulence, CG preconditioned by a Ruge–Stüben AMG hierarchy (PyAMG,
-reused across steps and rebuilt when the iterations double) for the pressure. Matrices are
-assembled once; each step refills their coefficient arrays in place.
+SciPy's GMRES as the fallback) for the momentum and the turbulence (k and ε_t
+converge cell by cell: docs/gas.md), and for the pressure a compiled CG
+preconditioned by one V-cycle of a Ruge–Stüben AMG hierarchy that PyAMG builds
+(`tuyere.gas.multigrid`; reused across steps and rebuilt when the iterations
+double). Matrices are assembled once; each step refills their coefficient
+arrays in place.
 """
 
 from __future__ import annotations
