@@ -42,9 +42,12 @@ the consistent (SIMPLEC-like) diagonal d = a_P - Σ a_nb, so that terms the
 neighbours balance (e.g. diffusion along a z-invariant direction) do not
 enter the splitting: a z-invariant 3D run equals the 2D run to round-off.
 Linear systems: compiled Jacobi-preconditioned BiCGSTAB (`tuyere.gas.linear`,
-SciPy's GMRES as the fallback) for the momentum and the turbulence, CG preconditioned by a Ruge–Stüben AMG hierarchy (PyAMG,
-reused across steps and rebuilt when the iterations double) for the pressure. Matrices are
-assembled once; each step refills their coefficient arrays in place.
+SciPy's GMRES as the fallback) for the momentum and the turbulence (k and ε_t
+converge cell by cell: docs/gas.md), and for the pressure a compiled CG
+preconditioned by one V-cycle of a Ruge–Stüben AMG hierarchy that PyAMG builds
+(`tuyere.gas.multigrid`; reused across steps and rebuilt when the iterations
+double). Matrices are assembled once; each step refills their coefficient
+arrays in place.
 """
 
 from __future__ import annotations
@@ -56,12 +59,13 @@ import numpy as np
 import pyamg
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import LinearOperator, cg, gmres
+from scipy.sparse.linalg import LinearOperator, gmres
 
 from tuyere.errors import CaseError, SimulationError
 from tuyere.gas import _kernels as K
 from tuyere.gas import linear
-from tuyere.gas.operators import divergence, face_average_axis, gradient_axis
+from tuyere.gas.multigrid import AMGConjugateGradient
+from tuyere.gas.operators import divergence, face_average_axis
 from tuyere.gas.state import GasState
 from tuyere.schedule import inlet_velocity
 
@@ -155,9 +159,13 @@ class GasSolver:
     #: of the pressure solves before the last corrector (OpenFOAM's relTol of the non-final
     #: correctors): the last corrector's solve alone sets continuity
     PRESSURE_RTOL_NONFINAL = 1e-6
-    #: k and ε_t span many decades (inlet vs quiescent freeboard): a loose global tolerance
-    #: leaves the small values wrong, even negative
-    TURBULENCE_RTOL = 1e-11
+    #: k and ε_t span many decades (inlet vs quiescent freeboard), so their solves converge cell by
+    #: cell: each cell's Jacobi correction |r_i|/a_ii at most this fraction of the cell's own value
+    #: (`tuyere.gas.linear`; a test in norm leaves the small values wrong, even negative). Why 1e-6
+    #: is enough: docs/gas.md
+    TURBULENCE_RTOL = 1e-6
+    #: the test in norm of the GMRES fallback for k and ε_t (SciPy's GMRES has no cell-by-cell one)
+    TURBULENCE_FALLBACK_RTOL = 1e-11
 
     def __init__(self, grid, case, *, on_diverge=None):
         g = case.gas
@@ -205,6 +213,7 @@ class GasSolver:
                 coef=np.empty((mat.shape[0], 7)), b0=np.empty(mat.shape[0])))
         self._P, self._Ppos = _structure(grid.shape, self._periodic)
         self._S, self._Spos = _structure(grid.shape, self._periodic)
+        self._ones = [np.ones(grid.face_shape(a)) for a in range(3)]  # w = 1 of model B's pressure term
         self._ccoef = np.empty((grid.cells, 7))
         self._cb = np.empty(grid.cells)
         fluid = np.flatnonzero(~grid.blocked.ravel())
@@ -238,7 +247,6 @@ class GasSolver:
             saved = self._P.copy()
             saved.data[:] = amg_matrix
             self._amg = self._hierarchy(saved)
-            self._amg.levels[0].A = self._P
         self._amg_iters = {float(rtol): int(n) for rtol, n in amg_iters}
 
     # ------------------------------------------------------------ checks
@@ -420,7 +428,7 @@ class GasSolver:
         p_out = self.p_out / rho
 
         # ---- momentum predictor
-        diag, b0s, fixv, u_star, mom_it = [], [], [], [], []
+        diag, b0s, u_star, mom_it = [], [], [], []
         for a in range(3):
             m = self._mom[a]
             perm = m["perm"]
@@ -430,52 +438,56 @@ class GasSolver:
             if face_sink is not None:
                 spf = spf + face_sink.coefficient[a] / rho
                 suf = suf + face_sink.source[a] / rho
+            u_old = _frame(a, state.u[a])
             K.momentum_coefficients(
-                _frame(a, state.u[a]), _frame(a, flux[a]), _frame(a, flux[perm[1]]), _frame(a, flux[perm[2]]),
-                _frame(a, ef_new[a]), _frame(a, ef_old[a]), _frame(a, state.u[a]), m["status"], _frame(a, fv),
+                u_old, _frame(a, flux[a]), _frame(a, flux[perm[1]]), _frame(a, flux[perm[2]]),
+                _frame(a, ef_new[a]), _frame(a, ef_old[a]), u_old, m["status"], _frame(a, fv),
                 _frame(a, e_new), _frame(a, nu_eff), _frame(a, state.k), m["blocked"], _frame(a, spf),
                 _frame(a, suf), m["h"], m["bc"], m["slot"], m["rid"], dt, self.nu, self.turbulent,
                 m["coef"], m["b0"])
             K.fill_csr(m["A"].data, m["pos"], m["coef"])
             # consistent (SIMPLEC-like) diagonal d = a_P - Σ a_nb, the row sum: the time, sink and
             # wall terms and the net outflow, which the neighbours cannot balance
-            aP = m["A"] @ np.ones(m["A"].shape[0])
+            aP = linear.row_sums(m["A"])
             floor = 0.5 * V / dt * ef_new[a].ravel()
             aP = np.where(self._status[a].ravel() == _FIXED, 1.0, np.maximum(aP, floor))
             rhs = m["b0"] + V * self._pressure_term(p_kin, p_out, ef_new[a], a).ravel()
             x, it = self._solve_momentum(m["A"], rhs, state.u[a].ravel(), f"momentum {'xyz'[a]}", state)
             diag.append(aP)
             b0s.append(m["b0"].copy())
-            fixv.append(fv)
             u_star.append(x)
             mom_it.append(it)
 
-        # ---- PISO correctors
+        # ---- PISO correctors: the pressure equation Σ_f c_f (p_c - p_nb) = -V ∂e/∂t - V ∇·(e û) + outlet terms
+        # has the same matrix in every corrector (c_f from the momentum diagonal); only û changes
+        coefs = []
+        for a in range(3):
+            st = self._status[a]
+            c = grid.face_area(a) * V * (ef_new[a] * self._pressure_weight(ef_new[a])) / (
+                diag[a].reshape(st.shape) * grid.spacing[a])
+            coefs.append(np.where(st == _SOLVED, c, np.where(st == _OUTFLOW, 2.0 * c, 0.0)))
+        outlet_terms = []
+        for a in range(3):
+            if grid.bc[a][1] == K.OUTLET:
+                sl = [slice(None)] * 3
+                sl[a] = -1
+                outlet_terms.append((tuple(sl), coefs[a][tuple(sl)] * p_out))
+        K.pressure_coefficients(coefs[0], coefs[1], coefs[2], grid.blocked, np.array(grid.shape, np.int64),
+                                self._periodic, self._pin, self._ccoef)
+        K.fill_csr(self._P.data, self._Ppos, self._ccoef)
         u = u_star
         p_it = []
         dedt = (e_new - e_old) / dt if self.void_rate else 0.0
         for corrector in range(self.N_CORRECTORS):
-            uhat, coefs = [], []
+            uhat = []
             for a in range(3):
                 A = self._mom[a]["A"]
                 # d û = b - Σ_nb a_nb (u_P - u_nb) = b + d u - A u
-                uh = (u[a] + (b0s[a] - A @ u[a]) / diag[a]).reshape(grid.face_shape(a))
-                uhat.append(uh)
-                st = self._status[a]
-                c = grid.face_area(a) * V * (ef_new[a] * self._pressure_weight(ef_new[a])) / (
-                    diag[a].reshape(st.shape) * grid.spacing[a])
-                c = np.where(st == _SOLVED, c, np.where(st == _OUTFLOW, 2.0 * c, 0.0))
-                coefs.append(c)
+                uhat.append((u[a] + linear.residual(A, u[a], b0s[a]) / diag[a]).reshape(grid.face_shape(a)))
             rhs = -V * dedt - V * divergence(grid, [ef_new[a] * uhat[a] for a in range(3)])
-            for a in range(3):
-                if grid.bc[a][1] == K.OUTLET:
-                    sl = [slice(None)] * 3
-                    sl[a] = -1
-                    rhs[tuple(sl)] += coefs[a][tuple(sl)] * p_out
+            for sl, term in outlet_terms:
+                rhs[sl] += term
             rhs[grid.blocked] = 0.0
-            K.pressure_coefficients(coefs[0], coefs[1], coefs[2], grid.blocked, np.array(grid.shape, np.int64),
-                                    self._periodic, self._pin, self._ccoef)
-            K.fill_csr(self._P.data, self._Ppos, self._ccoef)
             final = corrector == self.N_CORRECTORS - 1
             p_flat, it = self._solve_pressure(rhs.ravel(), p_kin.ravel(), state,
                                               self.PRESSURE_RTOL if final else self.PRESSURE_RTOL_NONFINAL)
@@ -515,26 +527,25 @@ class GasSolver:
 
     def _pressure_term(self, p, p_out, ef, a):
         """-w ∂P/∂x_a at the faces (kinematic), 0 on fixed faces; outlet faces see p_out half a cell up."""
-        st = self._status[a]
-        w = self._pressure_weight(ef)
-        t = -w * gradient_axis(self.grid, p, a)
-        t[st == _FIXED] = 0.0
-        if self.grid.bc[a][1] == K.OUTLET:
-            sl = [slice(None)] * 3
-            sl[a] = -1
-            sl = tuple(sl)
-            out = st[sl] == _OUTFLOW
-            top = -np.broadcast_to(w, ef.shape)[sl] * (p_out - np.take(p, -1, axis=a)) / (0.5 * self.grid.spacing[a])
-            t[sl] = np.where(out, top, t[sl])
+        w = ef if self.pressure_weighted else self._ones[a]
+        t = np.empty(self.grid.face_shape(a))
+        K.pressure_term(p, w, self._status[a], a, self.grid.periodic(a), self.grid.bc[a][1] == K.OUTLET,
+                        self.grid.spacing[a], p_out, t)
         return t
 
-    def _solve_momentum(self, A, b, x0, what, state, rtol=None):
+    def _solve_momentum(self, A, b, x0, what, state, rtol=None, floor=None):
         """BiCGSTAB (compiled, Jacobi-preconditioned) from the last step's field; GMRES (SciPy) if it
-        breaks down or stalls. Returns (x, iterations)."""
+        breaks down or stalls. Returns (x, iterations).
+
+        Given ``floor``, the field is a positive one (k, ε_t) and converges cell by cell
+        (`tuyere.gas.linear.solve`); its GMRES fallback in norm to ``TURBULENCE_FALLBACK_RTOL``.
+        """
         rtol = rtol or self.MOMENTUM_RTOL
-        x, it, ok = linear.solve(A, b, x0, rtol)
+        x, it, ok = linear.solve(A, b, x0, rtol, floor=floor)
         if ok:
             return x, it
+        if floor is not None:
+            rtol = self.TURBULENCE_FALLBACK_RTOL
         dinv = 1.0 / A.diagonal()
         count = [it]
 
@@ -564,20 +575,22 @@ class GasSolver:
             self._fail(state, f"{what}: the linear solver did not converge (info {info})")
 
     def _hierarchy(self, matrix=None):
-        """Ruge–Stüben AMG of the pressure matrix (or ``matrix``) with a symmetric V-cycle of one forward
-        Gauss–Seidel sweep down and one backward sweep up (half the sweeps of PyAMG's default).
+        """Ruge–Stüben AMG (PyAMG) of the pressure matrix (or of ``matrix``, its values at an earlier
+        step) for the compiled CG (`tuyere.gas.multigrid`): a V-cycle of one forward Gauss–Seidel
+        sweep down and one backward sweep up (half the sweeps of PyAMG's default).
 
-        The hierarchy keeps the pressure matrix itself as its finest level, so that level
-        follows the later steps' values while the coarse levels stay those of the build.
+        The finest level is the pressure matrix itself, so that level follows the later steps'
+        values while the coarse levels stay those of the build.
         """
         matrix = self._P if matrix is None else matrix
         self._amg_matrix = matrix.data.copy()
-        return pyamg.ruge_stuben_solver(matrix, max_coarse=100,
-                                        presmoother=("gauss_seidel", {"sweep": "forward"}),
-                                        postsmoother=("gauss_seidel", {"sweep": "backward"}))
+        ml = pyamg.ruge_stuben_solver(matrix, max_coarse=100,
+                                      presmoother=("gauss_seidel", {"sweep": "forward"}),
+                                      postsmoother=("gauss_seidel", {"sweep": "backward"}))
+        return AMGConjugateGradient(ml, self._P)
 
     def _solve_pressure(self, b, x0, state, rtol):
-        """CG (SciPy) preconditioned by a Ruge–Stüben AMG hierarchy (PyAMG) of an earlier matrix.
+        """CG preconditioned by a V-cycle of a Ruge–Stüben AMG hierarchy of an earlier matrix.
 
         The hierarchy is rebuilt when the iterations double over those of the first solve
         to the same ``rtol`` after its build (the PISO correctors solve to two tolerances).
@@ -585,22 +598,16 @@ class GasSolver:
         if self._amg is None:
             self._amg = self._hierarchy()
             self._amg_iters = {}
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        x, info = cg(self._P, b, x0=x0, rtol=rtol, atol=0.0, maxiter=100,
-                     M=self._amg.aspreconditioner(), callback=cb)
-        if info != 0:  # the old hierarchy no longer fits the matrix: rebuild and retry once
+        x, count, ok = self._amg.solve(b, x0, rtol, 100)
+        if not ok:  # the old hierarchy no longer fits the matrix: rebuild and retry once
             self._amg = self._hierarchy()
             self._amg_iters = {}
-            x, info = cg(self._P, b, x0=x0, rtol=rtol, atol=0.0, maxiter=300,
-                         M=self._amg.aspreconditioner(), callback=cb)
-        if count[0] > 2 * self._amg_iters.setdefault(rtol, max(count[0], 4)):
+            x, more, ok = self._amg.solve(b, x0, rtol, 300)
+            count += more
+        if count > 2 * self._amg_iters.setdefault(rtol, max(count, 4)):
             self._amg, self._amg_matrix = None, None
-        self._check_solution(x, info, self.grid.cells, "pressure", state, b)
-        return x, count[0]
+        self._check_solution(x, 0 if ok else count, self.grid.cells, "pressure", state, b)
+        return x, count
 
     def _turbulence(self, state, u, flux, e_new, e_old, dt, t_new):
         grid = self.grid
@@ -616,10 +623,12 @@ class GasSolver:
         G = np.minimum(G, PRODUCTION_LIMIT * e_t)
         k_in, eps_in = self.inlet_turbulence(t_new)
         eps_t = self._scalar(flux, e_new * (self.nu + state.nu_t / SIGMA_EPS), e_new, e_old, e_t, eps_in,
-                             e_new * C2 * e_t / k_old, e_new * C1 * e_t / k_old * G, wall, epsw, dt, "epsilon", state)
+                             e_new * C2 * e_t / k_old, e_new * C1 * e_t / k_old * G, wall, epsw, dt, "epsilon", state,
+                             EPS_MIN)
         eps_t = np.maximum(eps_t, EPS_MIN)
         k = self._scalar(flux, e_new * (self.nu + state.nu_t / SIGMA_K), e_new, e_old, k_old, k_in,
-                         e_new * eps_t / k_old, e_new * G, np.zeros(grid.shape, bool), epsw, dt, "k", state)
+                         e_new * eps_t / k_old, e_new * G, np.zeros(grid.shape, bool), epsw, dt, "k", state,
+                         K_MIN)
         k = np.maximum(k, K_MIN)
         nu_t = C_MU * k * k / eps_t
         if self.pore_diameter is not None:
@@ -627,13 +636,14 @@ class GasSolver:
         nu_t[grid.blocked] = 0.0
         return k, eps_t, nu_t
 
-    def _scalar(self, flux, gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, dt, what, state):
+    def _scalar(self, flux, gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, dt, what, state, floor):
+        """Solve the implicit step of the positive scalar ``phi`` (k or ε_t, floored at ``floor`` after)."""
         grid = self.grid
         K.scalar_coefficients(flux[0], flux[1], flux[2], self._status[0], self._status[1], self._status[2],
                               gamma, e_new, e_old, phi, phi_in, spv, suv, fixed, fixval, grid.blocked,
                               self._h, self._periodic, dt, self._ccoef, self._cb)
         K.fill_csr(self._S.data, self._Spos, self._ccoef)
-        x, it = self._solve_momentum(self._S, self._cb, phi.ravel(), what, state, self.TURBULENCE_RTOL)
+        x, it = self._solve_momentum(self._S, self._cb, phi.ravel(), what, state, self.TURBULENCE_RTOL, floor)
         self._last_scalar_iters[what] = it
         return x.reshape(grid.shape)
 
