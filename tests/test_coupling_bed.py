@@ -130,9 +130,9 @@ def test_each_formulation_gives_its_pressure_drop_and_particle_force(formulation
     last = {}
     dem_step = stepper.dem.step
 
-    def step(state, n, fluid=None):  # keep the fluid force of the last coupling step, in the state's order
-        last.update(y=state.position[:, 1].copy(), force=fluid.force[:, 1].copy())
-        dem_step(state, n, fluid=fluid)
+    def step(state, n, force=None):  # keep the fluid force of the last coupling step, in the state's order
+        last.update(y=state.position[:, 1].copy(), force=force[:, 1].copy())
+        dem_step(state, n, force=force)
 
     stepper.dem.step = step
     gas = run(stepper, particles, 0.06)

@@ -5,7 +5,7 @@ isolated collision, momentum exchange with the gas, periodic z."""
 import numpy as np
 import pytest
 
-from tuyere.particles import DEMSystem, FluidForcing, Wall, kinetic_energy
+from tuyere.particles import DEMSystem, Wall, kinetic_energy
 
 R, RHO, G, NU = 0.01, 1000.0, 1.0e7, 0.21
 
@@ -66,39 +66,32 @@ def test_isolated_collision_conserves_momentum_to_round_off(radii, mur):
     assert np.abs(l1 - l0).max() < 1e-13 * ls
 
 
-def test_drag_impulse_is_the_particle_momentum_change():
-    # two spheres colliding in a drag field: the particles' momentum change is exactly the accumulated
-    # fluid impulse plus the explicit fluid force (contacts cancel); the gas can take minus the impulse
+def test_external_force_is_the_particle_momentum_change():
+    # two spheres colliding under external forces: the contacts cancel, so the particles' momentum
+    # changes by the forces' impulse n dt sum f, to round-off: at most one rounding of each
+    # velocity per half kick, 2 n eps sum m |v|
     s = _free(1e-6)
     st = s.new_state([[-R - 1e-5, 0, 0], [R + 1e-5, 0.001, 0]], R, RHO, velocity=[[1, 0, 0], [-1, 0, 0]])
-    beta = np.array([0.02, 0.05])
-    u = np.array([[0.3, -0.2, 0.1], [0.0, 0.5, 0.0]])
-    f = np.array([[0.0, 0.01, 0.0], [0.002, 0.0, 0.0]])
-    p0 = (st.mass[:, None] * st.velocity).sum(0)
+    f = np.array([[0.0, 0.01, 0.0], [0.002, 0.0, -0.003]])
+    p0, _, ps, _ = _momenta(st)
     n = 3000
     for _ in range(3):
-        fl = FluidForcing(beta[st.ids], u[st.ids], f[st.ids])  # in the state's current order
-        s.step(st, n // 3, fl)
-    p1 = (st.mass[:, None] * st.velocity).sum(0)
-    explicit = n * s.dt * f.sum(0)
-    assert np.abs(st.fluid_impulse).max() > 1e-6
-    assert np.abs((p1 - p0) - explicit - st.fluid_impulse.sum(0)).max() < 1e-15
+        s.step(st, n // 3, force=f[st.ids])  # in the state's current order
+    p1, _, _, _ = _momenta(st)
+    assert s.contacts_per_particle(st).sum() == 0 and st.builds > 1  # they met and parted
+    assert np.abs((p1 - p0) - n * s.dt * f.sum(0)).max() < 2 * n * np.finfo(float).eps * ps
 
 
-def test_semi_implicit_drag_relaxes_to_the_gas_velocity():
-    # one free sphere, stiff drag (beta dt / m = 20): each half step v' = (v + h beta u / m) / (1 + h beta / m)
+def test_a_free_sphere_under_a_constant_force_falls_as_a_parabola():
+    # velocity Verlet is exact for a constant force: x = x0 + v0 t + f t^2 / 2m, v = v0 + f t / m
     s = _free(1e-3)
-    st = s.new_state([[0, 0, 0]], R, RHO)
+    st = s.new_state([[0, 0, 0]], R, RHO, velocity=[[0.1, 0, 0]])
     m = st.mass[0]
-    beta = 20 * m / s.dt
-    u = np.array([[1.0, -2.0, 0.5]])
-    s.step(st, 5, FluidForcing(np.array([beta]), u, np.zeros((1, 3))))
-    h = s.dt / 2
-    v = np.zeros(3)
-    for _ in range(10):
-        v = (v + h * beta * u[0] / m) / (1 + h * beta / m)
-    assert st.velocity[0] == pytest.approx(v, rel=1e-13)
-    assert st.velocity[0] == pytest.approx(u[0], rel=1e-9)
+    f = np.array([[0.02, -0.05, 0.01]]) * m
+    s.step(st, 200, force=f)
+    t = 200 * s.dt
+    assert st.velocity[0] == pytest.approx([0.1 + 0.02 * t, -0.05 * t, 0.01 * t], rel=1e-12)
+    assert st.position[0] == pytest.approx([0.1 * t + 0.01 * t * t, -0.025 * t * t, 0.005 * t * t], rel=1e-12)
 
 
 def _z_pair(z0, lz):
@@ -119,7 +112,7 @@ def test_contact_across_the_periodic_boundary_is_kept():
         s, st, push = _z_pair(z0, lz)
         rel, spring = [], []
         for _ in range(50):
-            s.step(st, 250, FluidForcing(np.zeros(2), np.zeros((2, 3)), push[st.ids]))
+            s.step(st, 250, force=push[st.ids])
             a, b = np.flatnonzero(st.ids == 0)[0], np.flatnonzero(st.ids == 1)[0]
             d = st.position[b] - st.position[a]
             d[2] -= lz * np.round(d[2] / lz)

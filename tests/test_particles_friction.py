@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from tuyere.particles import DEMSystem, FluidForcing, Wall
+from tuyere.particles import DEMSystem, Wall
 
 R, RHO, G, NU, GRAV = 0.01, 1000.0, 1.0e7, 0.21, 9.81
 MASS = 4 / 3 * math.pi * R**3 * RHO
@@ -115,16 +115,16 @@ def test_pair_history_survives_list_rebuilds():
     st.inertia[0] *= 1e6
     assert mstar == pytest.approx(MASS)
 
-    def fluid(state):
+    def lift(state):
         f = np.zeros((2, 3))
         f[state.ids == 0, 1] = state.mass[state.ids == 0] * GRAV
-        return FluidForcing(np.zeros(2), np.zeros((2, 3)), f)
+        return f
 
     for _ in range(10):
-        s.step(st, 1000, fluid(st))
+        s.step(st, 1000, force=lift(st))
     rel = lambda x: x.position[x.ids == 1][0] - x.position[x.ids == 0][0]
     r1, b1 = rel(st), st.builds
     for _ in range(90):
-        s.step(st, 1000, fluid(st))
+        s.step(st, 1000, force=lift(st))
     assert st.builds - b1 > 1000
     assert np.linalg.norm(rel(st) - r1) < 1e-9

@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from tuyere.case import load_case
-from tuyere.particles import (DEMSystem, FluidForcing, ParticleState, Wall, bed_statistics, load_state, pack,
+from tuyere.particles import (DEMSystem, ParticleState, Wall, bed_statistics, load_state, pack,
                               save_state, stable_time_step)
 from tuyere.particles.stability import verlet_limit
 
@@ -46,16 +46,14 @@ def test_pack_has_no_overlaps_and_stays_clear_of_walls_and_tuyere(name):
     assert np.array_equal(again.position, pos)  # seeded
 
 
-def _fluid(st, rng_seed=0):
-    rng = np.random.default_rng(rng_seed)
-    n = st.count
-    beta = rng.uniform(0, 0.01, n)
-    u = rng.normal(0, 0.5, (n, 3))
-    return FluidForcing(beta[st.ids], u[st.ids], np.zeros((n, 3)))
+def _push(st, rng_seed=0):
+    """A random external force (N, 3), N, in the state's order (as the gas's)."""
+    f = np.random.default_rng(rng_seed).normal(0, 1e-3, (st.count, 3))
+    return f[st.ids]
 
 
 def _assert_same(a: ParticleState, b: ParticleState):
-    for name in ("position", "velocity", "angular_velocity", "force", "torque", "ids", "fluid_impulse",
+    for name in ("position", "velocity", "angular_velocity", "force", "torque", "ids",
                  "wall_shear", "offsets", "reference_position", "wall_flags", "chunk", "span"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     m = a.n_pairs
@@ -77,16 +75,16 @@ def test_save_restore_continue_is_bit_for_bit(small_bed, tmp_path):
     assert st0.n_pairs > 1000 and np.abs(st0.shear).max() > 0
     ref = st0.copy()
     for _ in range(4):
-        system.step(ref, 250, _fluid(ref))
+        system.step(ref, 250, _push(ref))
     half = st0.copy()
     for _ in range(2):
-        system.step(half, 250, _fluid(half))
+        system.step(half, 250, _push(half))
     save_state(tmp_path / "s.h5", half)
     back = load_state(tmp_path / "s.h5")
     _assert_same(back, half)
     fresh = DEMSystem.from_case(case, case.dem.settle_step)  # a new process would build a new system
     for _ in range(2):
-        fresh.step(back, 250, _fluid(back))
+        fresh.step(back, 250, _push(back))
     _assert_same(back, ref)
 
 
@@ -266,4 +264,27 @@ def test_string_radii_are_refused(small_bed, tmp_path):
         f["radius"] = np.array(["0.01"] * n, dtype="S8")
         del f.attrs["sha256"]  # as a file of an older version, without a checksum
     with pytest.raises(CaseError, match="radius: dtype"):
+        load_state(tmp_path / "s.h5")
+
+
+def test_a_state_file_of_format_1_still_loads(small_bed, tmp_path):
+    """Format 1 stored a drag impulse the state no longer has: the file loads (checksum with it) and continues."""
+    import h5py
+
+    from tuyere.errors import CaseError
+    from tuyere.particles import checkpoint
+
+    case, system, st = small_bed
+    save_state(tmp_path / "s.h5", st)
+    with h5py.File(tmp_path / "s.h5", "r+") as f:
+        f.attrs["format"] = "tuyere.particles.state/1"
+        f["fluid_impulse"] = np.zeros((st.count, 3))
+        arrays = {name: f[name][...] for name in f}
+        scalars = {k: f.attrs[k].item() for k in ("time", "step", "builds", "list_built", "capacity")}
+        f.attrs["sha256"] = checkpoint._digest(arrays, scalars)
+    back = load_state(tmp_path / "s.h5")
+    _assert_same(back, st)
+    with h5py.File(tmp_path / "s.h5", "r+") as f:
+        f["fluid_impulse"][0, 0] = 1.0  # still in the checksum
+    with pytest.raises(CaseError, match="damaged"):
         load_state(tmp_path / "s.h5")

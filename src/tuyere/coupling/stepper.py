@@ -43,7 +43,6 @@ from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_frac
 from tuyere.errors import SimulationError
 from tuyere.gas import GasGrid, GasSolver
 from tuyere.particles import DEMSystem
-from tuyere.particles.state import FluidForcing
 
 
 @dataclass
@@ -144,8 +143,7 @@ class CoupledStepper:
                           for a in range(3)])
         self.exchange.to_gas += given * dt_gas
         self.exchange.to_particles += drag.sum(axis=0) * dt_gas
-        n_part = len(rad)
-        self.dem.step(particles, n, fluid=FluidForcing(np.zeros(n_part), np.zeros((n_part, 3)), force))
+        self.dem.step(particles, n, force=force)
         return new
 
 

@@ -14,10 +14,10 @@ from tuyere.particles.checkpoint import load_state, save_state
 from tuyere.particles.packing import pack
 from tuyere.particles.settle import bed_statistics, settle
 from tuyere.particles.stability import rayleigh_time_step, stable_time_step
-from tuyere.particles.state import FluidForcing, ParticleState, kinetic_energy
+from tuyere.particles.state import ParticleState, kinetic_energy
 from tuyere.particles.system import DEMSystem, Wall
 
 __all__ = [
-    "DEMSystem", "FluidForcing", "ParticleState", "Wall", "bed_statistics", "kinetic_energy", "load_state",
+    "DEMSystem", "ParticleState", "Wall", "bed_statistics", "kinetic_energy", "load_state",
     "pack", "rayleigh_time_step", "save_state", "settle", "stable_time_step",
 ]

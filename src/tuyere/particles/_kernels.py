@@ -1,6 +1,14 @@
 """Compiled DEM kernels (numba). Private: the typed wrappers live in
 `tuyere.particles.contact` and `tuyere.particles.system`.
 
+Arguments: the kernels take the arrays bundled in named tuples (numba passes
+them as structs; each tuple type is one compile signature): `Particles` the
+per-particle arrays, `NeighbourList` the pairs and the walls within reach,
+`Workspace` the scratch of a run, and `System`, the `DEMSystem` in kernel form
+(the pair `ContactLaw`, the `Walls`, the cell `Grid`, gravity, dt). Vectors
+inside the laws are 3-tuples of floats; `Status` is what `run` and `rebuild`
+report.
+
 Layout (structure of arrays, float64 throughout, particle index first):
 position/velocity/angular_velocity/force/torque (N, 3); radius/mass/inertia (N,);
 a half neighbour list in CSR form -- row i lists the j > i (in the current,
@@ -8,6 +16,10 @@ cell-sorted order) closer than R_i + R_j + skin at the last build:
 ``offsets`` (N+1,) int64, ``neighbours`` (capacity,) int32, ``shear``
 (capacity, 3) the tangential spring of each listed pair (m); wall contacts
 keep their spring per particle and wall in ``wall_shear`` (N, W, 3).
+
+One contact law for pairs and walls: `contact` takes the overlap, the normal,
+the relative velocity and spin of the two bodies and their reduced quantities
+(`Reduced`); a wall is the body with R = m = I = inf at rest.
 
 Parallel scatter: the pair loop runs over ``C`` chunks of rows balanced by pair
 count; chunk c adds the forces of its pairs into its own buffer row
@@ -27,29 +39,159 @@ delta_t += v_t dt use them), as in LIGGGHTS.
 """
 
 import math
+from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 _OPT = dict(cache=True, fastmath=False)
 
-#: status codes of `run`
-OK, OVERFLOW, NOT_FINITE = 0, 1, 2
 
-PLANE, BOX = 0, 1
+class Status(IntEnum):
+    """What `run` and `rebuild` report."""
+
+    OK = 0
+    #: the neighbour list needs more capacity (the count comes with it)
+    OVERFLOW = 1
+    #: a position became NaN or inf
+    NOT_FINITE = 2
+
+
+class WallKind(IntEnum):
+    """``Walls.kind``: a plane (a point, the unit normal) or an axis-aligned box (corners lo, hi)."""
+
+    PLANE = 0
+    BOX = 1
+
+
+# ----------------------------------------------------------------- argument bundles
+
+class Particles(NamedTuple):
+    """The per-particle arrays, N rows in the current (cell-sorted) order; a
+    list build permutes them all together."""
+
+    position: np.ndarray            # (N, 3) m
+    velocity: np.ndarray            # (N, 3) m/s
+    angular_velocity: np.ndarray    # (N, 3) rad/s
+    force: np.ndarray               # (N, 3) N, contacts + gravity
+    torque: np.ndarray              # (N, 3) N m
+    reference_position: np.ndarray  # (N, 3) m, at the last build
+    external_force: np.ndarray      # (N, 3) N, held over a `run` call (e.g. the gas's)
+    radius: np.ndarray              # (N,) m
+    mass: np.ndarray                # (N,) kg
+    inertia: np.ndarray             # (N,) kg m^2
+    ids: np.ndarray                 # (N,) int64, original index
+    wall_shear: np.ndarray          # (N, W, 3) m, wall springs
+
+
+class NeighbourList(NamedTuple):
+    """The half list in CSR form, the walls within reach, the force chunks."""
+
+    offsets: np.ndarray     # (N + 1,) int64
+    neighbours: np.ndarray  # (capacity,) int32
+    shear: np.ndarray       # (capacity, 3) m, pair springs (of i relative to j)
+    wall_flags: np.ndarray  # (N,) int64, bit w: wall w within skin at the build
+    chunk: np.ndarray       # (C + 1,) int64, row ranges of the force chunks
+    span: np.ndarray        # (C,) int64, end of the rows chunk c writes to
+
+
+class Workspace(NamedTuple):
+    """Scratch of a run (`workspace` allocates it)."""
+
+    force_buffer: np.ndarray    # (C, N, 3)
+    torque_buffer: np.ndarray   # (C, N, 3)
+    inv_mass: np.ndarray        # (N,) 1/kg, refreshed after each build
+    inv_inertia: np.ndarray     # (N,) 1/(kg m^2)
+    particle_chunk: np.ndarray  # (C + 1,) even ranges of the per-particle loops
+    max_drift: np.ndarray       # (C,) largest squared displacement since the build, per range
+
+
+class ContactLaw(NamedTuple):
+    """Constants of the Hertz-Mindlin law of one pairing (`tuyere.particles.contact`)."""
+
+    modulus: float          # E*, Pa
+    shear_modulus: float    # G*, Pa
+    damping: float          # 2 sqrt(5/6) |beta| (`contact.damping_factor`)
+    friction: float         # mu_s
+    rolling_friction: float  # mu_r
+
+
+class Walls(NamedTuple):
+    """W walls: their shapes and the particle-wall law (friction per wall)."""
+
+    kind: np.ndarray              # (W,) int64, `WallKind`
+    a: np.ndarray                 # (W, 3) m: a point of the plane, or the box's lower corner
+    b: np.ndarray                 # (W, 3): the plane's unit normal into the particles, or the upper corner (m)
+    friction: np.ndarray          # (W,) mu_s
+    rolling_friction: np.ndarray  # (W,) mu_r
+    modulus: float                # E* particle-wall, Pa
+    shear_modulus: float          # G* particle-wall, Pa
+    damping: float
+
+
+class Grid(NamedTuple):
+    """The cell grid of the neighbour search; z periodic."""
+
+    origin: np.ndarray   # (3,) m
+    spacing: np.ndarray  # (3,) m, at least 2 R_max + skin
+    shape: np.ndarray    # (3,) int64
+    period: float        # lz, m
+    skin: float          # m
+
+
+class System(NamedTuple):
+    """A `DEMSystem` in kernel form."""
+
+    pair: ContactLaw
+    walls: Walls
+    grid: Grid
+    gravity: np.ndarray  # (3,) m/s^2
+    dt: float            # s
+
+
+class Reduced(NamedTuple):
+    """Two bodies i, j in contact as the law sees them (a wall: R_j = m_j = I_j = inf)."""
+
+    radius: float     # R* = R_i R_j / (R_i + R_j), m
+    mass: float       # m* = m_i m_j / (m_i + m_j), kg
+    spin_gain: float  # dt (l_j / I_j - l_i / I_i): change of omega_i - omega_j per unit n x Ft over a step
+    arm: float        # R_i / I_i + R_j / I_j (rolling guard)
+
+
+# ----------------------------------------------------------------- vectors (3-tuples)
+
+@njit(inline="always", **_OPT)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(inline="always", **_OPT)
+def _cross(a, b):
+    return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+
+
+@njit(inline="always", **_OPT)
+def _row(arr, i):
+    return arr[i, 0], arr[i, 1], arr[i, 2]
 
 
 # ----------------------------------------------------------------- contact law
 
 @njit(inline="always", **_OPT)
-def hertz_mindlin(dn, vn, vtx, vty, vtz, sx, sy, sz, nx, ny, nz, rstar, mstar, estar, gstar, damp, mu, dt_inc):
+def hertz_mindlin(dn, vn, vt, s, n, rstar, mstar, law, dt_inc):
     """Hertz-Mindlin no-slip with damping; see `tuyere.particles.contact.hertz_mindlin`.
 
-    Returns (fn, ftx, fty, ftz, sx, sy, sz): the normal force on i along n
-    (positive repulsive), the tangential force on i and the updated spring.
+    vt, s, n are 3-tuples, law a `ContactLaw`. Returns (fn, ft, s): the
+    normal force on i along n (positive repulsive), the tangential force on i
+    and the updated spring.
     """
+    estar, gstar, damp, mu = law.modulus, law.shear_modulus, law.damping, law.friction
     # keep the spring in the current tangent plane, with its length
     # (branch-free: a new contact has s = 0 and stays 0)
+    sx, sy, sz = s
+    nx, ny, nz = n
+    vtx, vty, vtz = vt
     s_n = sx * nx + sy * ny + sz * nz
     old2 = sx * sx + sy * sy + sz * sz
     sx -= s_n * nx
@@ -82,22 +224,52 @@ def hertz_mindlin(dn, vn, vtx, vty, vtz, sx, sy, sz, nx, ny, nz, rstar, mstar, e
         sx = -ftx / kt
         sy = -fty / kt
         sz = -ftz / kt
-    return fn, ftx, fty, ftz, sx, sy, sz
+    return fn, (ftx, fty, ftz), (sx, sy, sz)
 
 
 @njit(inline="always", **_OPT)
-def rolling_torque(wx, wy, wz, fn_abs, mur, arm_over_inertia, dt):
+def rolling_torque(w, fn_abs, mur, arm_over_inertia, dt):
     """EDEM type-A rolling resistance, guarded; see `contact.rolling_torque`.
 
-    w is the relative spin predicted at the end of the step from this
-    contact's own tangential torques. Returns M w_hat with
+    w (3-tuple) is the relative spin predicted at the end of the step from
+    this contact's own tangential torques. Returns M w_hat with
     M = min(mu_r |Fn|, |w| / (dt sum R_k/I_k)); the torque on i is
     -R_i M w_hat, on j +R_j M w_hat.
     """
     # (branch-free: M/|w| = min(mu_r |Fn| / |w|, 1 / (dt sum R_k/I_k)); 0 for w = 0)
-    w = math.sqrt(wx * wx + wy * wy + wz * wz)
-    m = min(mur * fn_abs / max(w, 1e-300), 1.0 / (dt * arm_over_inertia))
+    wx, wy, wz = w
+    ww = math.sqrt(wx * wx + wy * wy + wz * wz)
+    m = min(mur * fn_abs / max(ww, 1e-300), 1.0 / (dt * arm_over_inertia))
     return m * wx, m * wy, m * wz
+
+
+@njit(inline="always", **_OPT)
+def contact(dn, n, dv, spin, w_rel, s, red, law, dt, dt_inc):
+    """One contact of bodies i and j (overlap dn > 0, unit normal n from j to i).
+
+    dv = v_i - v_j, spin = l_i omega_i + l_j omega_j with the levers l from
+    the centres to the contact point, w_rel = omega_i - omega_j, s the
+    tangential spring, red the `Reduced` pair, law its `ContactLaw`. The
+    contact points move at v_c = dv - spin x n; `hertz_mindlin` gives the
+    force, `rolling_torque` the resistance to the spin predicted at the end
+    of the step, w_rel + spin_gain (n x Ft).
+
+    Returns (F, c, r, s): the force on i (on j -F), c = n x Ft (the torque of
+    Ft on i is -l_i c, on j -l_j c), r the rolling resistance (on i -R_i r,
+    on j +R_j r), the new spring.
+    """
+    nx, ny, nz = n
+    cx, cy, cz = _cross(spin, n)
+    vx, vy, vz = dv[0] - cx, dv[1] - cy, dv[2] - cz
+    vn = vx * nx + vy * ny + vz * nz
+    vt = (vx - vn * nx, vy - vn * ny, vz - vn * nz)
+    fn, ft, s = hertz_mindlin(dn, vn, vt, s, n, red.radius, red.mass, law, dt_inc)
+    f = (fn * nx + ft[0], fn * ny + ft[1], fn * nz + ft[2])
+    c = _cross(n, ft)
+    g = red.spin_gain
+    r = rolling_torque((w_rel[0] + g * c[0], w_rel[1] + g * c[1], w_rel[2] + g * c[2]), abs(fn),
+                       law.rolling_friction, red.arm, dt)
+    return f, c, r, s
 
 
 # ----------------------------------------------------------------- helpers
@@ -112,7 +284,7 @@ def _min_image(dz, lz):
     return dz
 
 
-@njit(inline="always", **_OPT)
+@njit(**_OPT)
 def _overlap(pos, rad, i, j, lz):
     """Normal overlap R_i + R_j - |x_i - x_j| of a pair (minimum image in z), m."""
     dx = pos[i, 0] - pos[j, 0]
@@ -121,14 +293,15 @@ def _overlap(pos, rad, i, j, lz):
     return rad[i] + rad[j] - math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(inline="always", **_OPT)
-def _wall_gap(kind, a, b, w, x, y, z, lz):
-    """Closest point of wall w to (x, y, z): returns (distance, nx, ny, nz)
+@njit(**_OPT)
+def _wall_gap(walls, w, x, y, z, lz):
+    """Closest point of wall w to (x, y, z): returns (distance, (nx, ny, nz))
     with n the unit vector from the wall to the point."""
-    if kind == PLANE:
+    a, b = walls.a, walls.b
+    if walls.kind[w] == WallKind.PLANE:
         nx, ny, nz = b[w, 0], b[w, 1], b[w, 2]
         d = (x - a[w, 0]) * nx + (y - a[w, 1]) * ny + (z - a[w, 2]) * nz
-        return d, nx, ny, nz
+        return d, (nx, ny, nz)
     # axis-aligned box [a, b], periodic in z
     cz = 0.5 * (a[w, 2] + b[w, 2])
     zz = cz + _min_image(z - cz, lz)
@@ -139,7 +312,7 @@ def _wall_gap(kind, a, b, w, x, y, z, lz):
     d2 = dx * dx + dy * dy + dz * dz
     if d2 > 0.0:
         d = math.sqrt(d2)
-        return d, dx / d, dy / d, dz / d
+        return d, (dx / d, dy / d, dz / d)
     # centre inside the box: push out through the nearest face
     best = x - a[w, 0]
     nx, ny, nz = -1.0, 0.0, 0.0
@@ -153,7 +326,14 @@ def _wall_gap(kind, a, b, w, x, y, z, lz):
         best, nx, ny, nz = zz - a[w, 2], 0.0, 0.0, -1.0
     if b[w, 2] - zz < best:
         best, nx, ny, nz = b[w, 2] - zz, 0.0, 0.0, 1.0
-    return -best, nx, ny, nz
+    return -best, (nx, ny, nz)
+
+
+@njit(**_OPT)
+def _wall_law(walls, w):
+    """The `ContactLaw` of a particle on wall w."""
+    return ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, walls.friction[w],
+                      walls.rolling_friction[w])
 
 
 @njit(**_OPT)
@@ -165,28 +345,36 @@ def particle_chunks(n, nc):
     return out
 
 
+def workspace(n, chunks):
+    """A `Workspace` for n particles and C = chunks force chunks."""
+    return Workspace(np.zeros((chunks, n, 3)), np.zeros((chunks, n, 3)), np.zeros(n), np.zeros(n),
+                     particle_chunks(n, chunks), np.zeros(chunks))
+
+
 # ----------------------------------------------------------------- neighbour list
 
 @njit(**_OPT)
-def _cell_of(x, y, z, orig, h, grid):
+def _cell_of(x, y, z, grid):
+    orig, h, shape = grid.origin, grid.spacing, grid.shape
     ix = int(math.floor((x - orig[0]) / h[0]))
     iy = int(math.floor((y - orig[1]) / h[1]))
     iz = int(math.floor((z - orig[2]) / h[2]))
-    ix = min(max(ix, 0), grid[0] - 1)
-    iy = min(max(iy, 0), grid[1] - 1)
-    iz = min(max(iz, 0), grid[2] - 1)
+    ix = min(max(ix, 0), shape[0] - 1)
+    iy = min(max(iy, 0), shape[1] - 1)
+    iz = min(max(iz, 0), shape[2] - 1)
     return ix, iy, iz
 
 
 @njit(parallel=True, **_OPT)
-def _scan_pairs(ps, rs, cells, cstart, grid, skin, lz, fill, offsets, nbr, counts):
+def _scan_pairs(ps, rs, cells, cstart, grid, fill, offsets, nbr, counts):
     """Candidate pairs (a, b > a) within R_a + R_b + skin, sorted order.
 
     fill=False: counts[a] = number of pairs of row a. fill=True: writes the
     b's of row a into nbr[offsets[a]:offsets[a+1]].
     """
     n = ps.shape[0]
-    nx, ny, nz = grid[0], grid[1], grid[2]
+    nx, ny, nz = grid.shape[0], grid.shape[1], grid.shape[2]
+    skin, lz = grid.skin, grid.period
     if nz >= 3:
         zoff = np.array([-1, 0, 1])
     elif nz == 2:
@@ -220,7 +408,7 @@ def _scan_pairs(ps, rs, cells, cstart, grid, skin, lz, fill, offsets, nbr, count
 
 
 @njit(**_OPT)
-def _find(old_off, old_nbr, old_shear, p, q):
+def _find(old_off, old_nbr, p, q):
     for k in range(old_off[p], old_off[p + 1]):
         if old_nbr[k] == q:
             return k
@@ -237,13 +425,13 @@ def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
         p = order[a]
         for k in range(offsets[a], offsets[a + 1]):
             q = order[nbr[k]]
-            m = _find(old_off, old_nbr, old_shear, p, q)
+            m = _find(old_off, old_nbr, p, q)
             if m >= 0:
                 shear[k, 0] = old_shear[m, 0]
                 shear[k, 1] = old_shear[m, 1]
                 shear[k, 2] = old_shear[m, 2]
                 continue
-            m = _find(old_off, old_nbr, old_shear, q, p)
+            m = _find(old_off, old_nbr, q, p)
             if m >= 0:
                 shear[k, 0] = -old_shear[m, 0]
                 shear[k, 1] = -old_shear[m, 1]
@@ -271,19 +459,42 @@ def _permute1(arr, order):
 
 
 @njit(**_OPT)
-def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids, wall_shear,
-            beta, ugas, fext, has_fluid,
-            offsets, nbr, shear, chunk, span, wall_flags,
-            wall_kind, wall_a, wall_b, orig, h, grid, skin, lz):
+def _permute(p, order):
+    """Every per-particle array into the new order: row a <- row order[a]."""
+    n = order.shape[0]
+    tmp = np.empty((n, 3))
+    _permute2(p.position, order, tmp)
+    _permute2(p.velocity, order, tmp)
+    _permute2(p.angular_velocity, order, tmp)
+    _permute2(p.force, order, tmp)
+    _permute2(p.torque, order, tmp)
+    _permute2(p.external_force, order, tmp)
+    _permute1(p.radius, order)
+    _permute1(p.mass, order)
+    _permute1(p.inertia, order)
+    _permute1(p.ids, order)
+    wall_shear = p.wall_shear
+    ws = wall_shear.copy()
+    for a in range(n):
+        for w in range(wall_shear.shape[1]):
+            for k in range(3):
+                wall_shear[a, w, k] = ws[order[a], w, k]
+
+
+@njit(**_OPT)
+def rebuild(p, nl, walls, grid):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
     R_i + R_j + skin, carry the springs over, flag walls within skin.
 
-    Returns (0, n_pairs), or (1, needed) when the list capacity is too small;
-    in that case only the z wrap has touched the state.
+    Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
+    capacity is too small; in that case only the z wrap has touched the state.
     """
+    pos, rad = p.position, p.radius
+    offsets, nbr, shear = nl.offsets, nl.neighbours, nl.shear
+    lz, skin = grid.period, grid.skin
     n = pos.shape[0]
-    z0 = orig[2]
+    z0 = grid.origin[2]
     for i in range(n):
         z = pos[i, 2]
         if z < z0 or z >= z0 + lz:
@@ -291,11 +502,12 @@ def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids,
             if z >= z0 + lz:
                 z -= lz
             pos[i, 2] = z
-    ncell = grid[0] * grid[1] * grid[2]
+    shape = grid.shape
+    ncell = shape[0] * shape[1] * shape[2]
     cell = np.empty(n, np.int64)
     for i in range(n):
-        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], orig, h, grid)
-        cell[i] = (ix * grid[1] + iy) * grid[2] + iz
+        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], grid)
+        cell[i] = (ix * shape[1] + iy) * shape[2] + iz
     cstart = np.zeros(ncell + 1, np.int64)
     for i in range(n):
         cstart[cell[i] + 1] += 1
@@ -315,34 +527,13 @@ def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids,
         rs[a] = rad[order[a]]
         cs[a] = cell[order[a]]
     counts = np.zeros(n, np.int64)
-    _scan_pairs(ps, rs, cs, cstart, grid, skin, lz, False, offsets, nbr, counts)
+    _scan_pairs(ps, rs, cs, cstart, grid, False, offsets, nbr, counts)
     total = 0
     for a in range(n):
         total += counts[a]
     if total > nbr.shape[0]:
-        return OVERFLOW, total
-    # permute every per-particle array into cell order
-    tmp = np.empty((n, 3))
-    _permute2(pos, order, tmp)
-    _permute2(vel, order, tmp)
-    _permute2(omg, order, tmp)
-    _permute2(force, order, tmp)
-    _permute2(torque, order, tmp)
-    _permute2(impulse, order, tmp)
-    _permute1(rad, order)
-    _permute1(mass, order)
-    _permute1(inertia, order)
-    _permute1(ids, order)
-    if has_fluid:
-        _permute1(beta, order)
-        _permute2(ugas, order, tmp)
-        _permute2(fext, order, tmp)
-    nw = wall_shear.shape[1]
-    ws = wall_shear.copy()
-    for a in range(n):
-        for w in range(nw):
-            for k in range(3):
-                wall_shear[a, w, k] = ws[order[a], w, k]
+        return Status.OVERFLOW, total
+    _permute(p, order)
     # the new list, with the old springs
     m_old = offsets[n]
     old_off = offsets.copy()
@@ -351,13 +542,14 @@ def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids,
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    _scan_pairs(ps, rs, cs, cstart, grid, skin, lz, True, offsets, nbr, counts)
+    _scan_pairs(ps, rs, cs, cstart, grid, True, offsets, nbr, counts)
     _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
     # walls within reach until the next build
+    wall_shear, wall_flags = p.wall_shear, nl.wall_flags
     for a in range(n):
         flags = 0
-        for w in range(nw):
-            d, _, _, _ = _wall_gap(wall_kind[w], wall_a, wall_b, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
+        for w in range(wall_shear.shape[1]):
+            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
             if d - rad[a] < skin:
                 flags |= 1 << w
             else:
@@ -365,8 +557,9 @@ def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids,
                 wall_shear[a, w, 1] = 0.0
                 wall_shear[a, w, 2] = 0.0
         wall_flags[a] = flags
-    ref[:, :] = pos
+    p.reference_position[:, :] = pos
     # chunks of rows with about equal pair counts, and the index span each touches
+    chunk, span = nl.chunk, nl.span
     nc = chunk.shape[0] - 1
     a = 0
     chunk[0] = 0
@@ -382,249 +575,121 @@ def rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids,
             if nbr[k] + 1 > top:
                 top = nbr[k] + 1
         span[c] = top
-    return OK, total
+    return Status.OK, total
 
 
 # ----------------------------------------------------------------- forces
 
 @njit(parallel=True, **_OPT)
-def _pair_forces(pos, vel, omg, rad, inv_m, inv_i, offsets, nbr, shear, chunk, span,
-                 fbuf, tbuf, lz, estar, gstar, damp, mu, mur, dt, dt_inc):
-    nc = chunk.shape[0] - 1
-    for c in prange(nc):
-        lo, hi, top = chunk[c], chunk[c + 1], span[c]
-        for q in range(lo, top):
-            for k in range(3):
-                fbuf[c, q, k] = 0.0
-                tbuf[c, q, k] = 0.0
-        for i in range(lo, hi):
-            xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-            vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
-            wxi, wyi, wzi = omg[i, 0], omg[i, 1], omg[i, 2]
-            ri0, imi, iii = rad[i], inv_m[i], inv_i[i]
-            fxi = fyi = fzi = 0.0
-            txi = tyi = tzi = 0.0
-            for k in range(offsets[i], offsets[i + 1]):
-                j = nbr[k]
-                dx = xi - pos[j, 0]
-                dy = yi - pos[j, 1]
-                dz = _min_image(zi - pos[j, 2], lz)
-                rsum = ri0 + rad[j]
-                r2 = dx * dx + dy * dy + dz * dz
-                if r2 >= rsum * rsum:
-                    if shear[k, 0] != 0.0 or shear[k, 1] != 0.0 or shear[k, 2] != 0.0:
-                        shear[k, 0] = 0.0
-                        shear[k, 1] = 0.0
-                        shear[k, 2] = 0.0
-                    continue
-                r = math.sqrt(r2)
-                ir = 1.0 / r
-                nx, ny, nz = dx * ir, dy * ir, dz * ir
-                dn = rsum - r
-                li = ri0 - 0.5 * dn
-                lj = rad[j] - 0.5 * dn
-                # relative velocity of the contact points, i relative to j
-                ax = li * wxi + lj * omg[j, 0]
-                ay = li * wyi + lj * omg[j, 1]
-                az = li * wzi + lj * omg[j, 2]
-                vx = vxi - vel[j, 0] - (ay * nz - az * ny)
-                vy = vyi - vel[j, 1] - (az * nx - ax * nz)
-                vz = vzi - vel[j, 2] - (ax * ny - ay * nx)
-                vn = vx * nx + vy * ny + vz * nz
-                vtx, vty, vtz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-                imj, iij = inv_m[j], inv_i[j]
-                rstar = ri0 * rad[j] / rsum
-                mstar = 1.0 / (imi + imj)
-                fn, ftx, fty, ftz, sx, sy, sz = hertz_mindlin(
-                    dn, vn, vtx, vty, vtz, shear[k, 0], shear[k, 1], shear[k, 2],
-                    nx, ny, nz, rstar, mstar, estar, gstar, damp, mu, dt_inc)
-                shear[k, 0], shear[k, 1], shear[k, 2] = sx, sy, sz
-                fx = fn * nx + ftx
-                fy = fn * ny + fty
-                fz = fn * nz + ftz
-                # n x Ft; torque on i: -l_i n x Ft, on j: -l_j n x Ft
-                cx = ny * ftz - nz * fty
-                cy = nz * ftx - nx * ftz
-                cz = nx * fty - ny * ftx
-                # relative spin at the end of the step under this contact's tangential torques
-                g = dt * (lj * iij - li * iii)
-                rx, ry, rz = rolling_torque(wxi - omg[j, 0] + g * cx, wyi - omg[j, 1] + g * cy,
-                                            wzi - omg[j, 2] + g * cz, abs(fn), mur, ri0 * iii + rad[j] * iij, dt)
-                fxi += fx
-                fyi += fy
-                fzi += fz
-                txi += -li * cx - ri0 * rx
-                tyi += -li * cy - ri0 * ry
-                tzi += -li * cz - ri0 * rz
-                fbuf[c, j, 0] -= fx
-                fbuf[c, j, 1] -= fy
-                fbuf[c, j, 2] -= fz
-                tbuf[c, j, 0] += -lj * cx + rad[j] * rx
-                tbuf[c, j, 1] += -lj * cy + rad[j] * ry
-                tbuf[c, j, 2] += -lj * cz + rad[j] * rz
-            fbuf[c, i, 0] += fxi
-            fbuf[c, i, 1] += fyi
-            fbuf[c, i, 2] += fzi
-            tbuf[c, i, 0] += txi
-            tbuf[c, i, 1] += tyi
-            tbuf[c, i, 2] += tzi
+def _pair_forces(p, nl, work, law, lz, dt, dt_inc):
+    """Pair forces and torques into the chunk buffers (see the module docstring)."""
+    for c in prange(nl.chunk.shape[0] - 1):
+        _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc)
+
+
+@njit(**_OPT)
+def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
+    """The pairs of chunk c's rows, into its buffers fbuf[c], tbuf[c] (zeroed first over its span)."""
+    pos, vel, omg, rad = p.position, p.velocity, p.angular_velocity, p.radius
+    inv_m, inv_i = work.inv_mass, work.inv_inertia
+    offsets, nbr, shear, chunk, span = nl.offsets, nl.neighbours, nl.shear, nl.chunk, nl.span
+    fbuf, tbuf = work.force_buffer, work.torque_buffer
+    lo, hi, top = chunk[c], chunk[c + 1], span[c]
+    for q in range(lo, top):
+        for k in range(3):
+            fbuf[c, q, k] = 0.0
+            tbuf[c, q, k] = 0.0
+    for i in range(lo, hi):
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        vxi, vyi, vzi = vel[i, 0], vel[i, 1], vel[i, 2]
+        wxi, wyi, wzi = omg[i, 0], omg[i, 1], omg[i, 2]
+        ri0, imi, iii = rad[i], inv_m[i], inv_i[i]
+        fxi = fyi = fzi = 0.0
+        txi = tyi = tzi = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = nbr[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = _min_image(zi - pos[j, 2], lz)
+            rj = rad[j]
+            rsum = ri0 + rj
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= rsum * rsum:
+                if shear[k, 0] != 0.0 or shear[k, 1] != 0.0 or shear[k, 2] != 0.0:
+                    shear[k, 0] = 0.0
+                    shear[k, 1] = 0.0
+                    shear[k, 2] = 0.0
+                continue
+            r = math.sqrt(r2)
+            ir = 1.0 / r
+            n = (dx * ir, dy * ir, dz * ir)
+            dn = rsum - r
+            li = ri0 - 0.5 * dn
+            lj = rj - 0.5 * dn
+            wxj, wyj, wzj = omg[j, 0], omg[j, 1], omg[j, 2]
+            imj, iij = inv_m[j], inv_i[j]
+            red = Reduced(ri0 * rj / rsum, 1.0 / (imi + imj), dt * (lj * iij - li * iii), ri0 * iii + rj * iij)
+            f, cr, rr, s = contact(
+                dn, n, (vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2]),
+                (li * wxi + lj * wxj, li * wyi + lj * wyj, li * wzi + lj * wzj),
+                (wxi - wxj, wyi - wyj, wzi - wzj), _row(shear, k), red, law, dt, dt_inc)
+            shear[k, 0], shear[k, 1], shear[k, 2] = s
+            fxi += f[0]
+            fyi += f[1]
+            fzi += f[2]
+            txi += -li * cr[0] - ri0 * rr[0]
+            tyi += -li * cr[1] - ri0 * rr[1]
+            tzi += -li * cr[2] - ri0 * rr[2]
+            fbuf[c, j, 0] -= f[0]
+            fbuf[c, j, 1] -= f[1]
+            fbuf[c, j, 2] -= f[2]
+            tbuf[c, j, 0] += -lj * cr[0] + rj * rr[0]
+            tbuf[c, j, 1] += -lj * cr[1] + rj * rr[1]
+            tbuf[c, j, 2] += -lj * cr[2] + rj * rr[2]
+        fbuf[c, i, 0] += fxi
+        fbuf[c, i, 1] += fyi
+        fbuf[c, i, 2] += fzi
+        tbuf[c, i, 0] += txi
+        tbuf[c, i, 1] += tyi
+        tbuf[c, i, 2] += tzi
+
+
+@njit(**_OPT)
+def _on_wall(p, i, w, walls, lz, dt, dt_inc):
+    """Sphere i on wall w: (dn, F, torque, spring) with dn <= 0 when apart (the rest then unset);
+    the lever to the contact point is R - dn/2, the wall at rest with R = m = I = inf."""
+    pos, vel, omg = p.position, p.velocity, p.angular_velocity
+    R = p.radius[i]
+    d, n = _wall_gap(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], lz)
+    dn = R - d
+    if dn <= 0.0:
+        return dn, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    li = R - 0.5 * dn
+    inertia = p.inertia[i]
+    red = Reduced(R, p.mass[i], -dt * li / inertia, R / inertia)
+    wi = _row(omg, i)
+    f, cr, rr, s = contact(dn, n, _row(vel, i), (li * wi[0], li * wi[1], li * wi[2]), wi,
+                           _row(p.wall_shear[i], w), red, _wall_law(walls, w), dt, dt_inc)
+    t = (-li * cr[0] - R * rr[0], -li * cr[1] - R * rr[1], -li * cr[2] - R * rr[2])
+    return dn, f, t, s
 
 
 @njit(inline="always", **_OPT)
-def _wall_contact(i, w, dn, nx, ny, nz, li, vel, omg, wall_shear, R, m, estar_w, gstar_w, damp, mu, dt_inc):
-    """Hertz-Mindlin of sphere i on wall w (overlap dn > 0, unit normal n from the wall, lever li to the
-    contact point): the velocity of the contact point v - (li w) x n, then `hertz_mindlin` with the wall's
-    stored spring. Returns (fn, ftx, fty, ftz, sx, sy, sz) as `hertz_mindlin`."""
-    ax, ay, az = li * omg[i, 0], li * omg[i, 1], li * omg[i, 2]
-    vx = vel[i, 0] - (ay * nz - az * ny)
-    vy = vel[i, 1] - (az * nx - ax * nz)
-    vz = vel[i, 2] - (ax * ny - ay * nx)
-    vn = vx * nx + vy * ny + vz * nz
-    return hertz_mindlin(dn, vn, vx - vn * nx, vy - vn * ny, vz - vn * nz, wall_shear[i, w, 0], wall_shear[i, w, 1],
-                         wall_shear[i, w, 2], nx, ny, nz, R, m, estar_w, gstar_w, damp, mu, dt_inc)
-
-
-@njit(parallel=True, **_OPT)
-def _total_forces(pos, vel, omg, rad, mass, inertia, chunk, span, fbuf, tbuf, force, torque, gravity,
-                  wall_flags, wall_shear, wall_kind, wall_a, wall_b, wall_mu, wall_mur,
-                  lz, estar_w, gstar_w, damp, dt, dt_inc, pchunk,
-                  kicks, has_fluid, beta, ugas, fext, impulse, ref, dmax):
-    """force = m g + pair forces (buffers summed in chunk order) + walls.
-
-    Then, per particle (so the result does not depend on the chunking):
-    kicks = 0 nothing; 1 the closing half kick of this step; 2 that, the
-    opening half kick of the next step and its drift (dmax as in `_drift`).
-    """
-    nc = chunk.shape[0] - 1
-    npc = pchunk.shape[0] - 1
-    nw = wall_shear.shape[1]
-    for p in prange(npc):
-        for i in range(pchunk[p], pchunk[p + 1]):
-            m = mass[i]
-            fx, fy, fz = m * gravity[0], m * gravity[1], m * gravity[2]
-            tx = ty = tz = 0.0
-            for c in range(nc):
-                if chunk[c] <= i < span[c]:
-                    fx += fbuf[c, i, 0]
-                    fy += fbuf[c, i, 1]
-                    fz += fbuf[c, i, 2]
-                    tx += tbuf[c, i, 0]
-                    ty += tbuf[c, i, 1]
-                    tz += tbuf[c, i, 2]
-            flags = wall_flags[i]
-            if flags != 0:
-                R = rad[i]
-                for w in range(nw):
-                    if not (flags >> w) & 1:
-                        continue
-                    d, nx, ny, nz = _wall_gap(wall_kind[w], wall_a, wall_b, w, pos[i, 0], pos[i, 1], pos[i, 2], lz)
-                    dn = R - d
-                    if dn <= 0.0:
-                        wall_shear[i, w, 0] = 0.0
-                        wall_shear[i, w, 1] = 0.0
-                        wall_shear[i, w, 2] = 0.0
-                        continue
-                    li = R - 0.5 * dn
-                    wx, wy, wz = omg[i, 0], omg[i, 1], omg[i, 2]
-                    fn, ftx, fty, ftz, sx, sy, sz = _wall_contact(
-                        i, w, dn, nx, ny, nz, li, vel, omg, wall_shear, R, m, estar_w, gstar_w, damp, wall_mu[w],
-                        dt_inc)
-                    wall_shear[i, w, 0], wall_shear[i, w, 1], wall_shear[i, w, 2] = sx, sy, sz
-                    fx += fn * nx + ftx
-                    fy += fn * ny + fty
-                    fz += fn * nz + ftz
-                    cx = ny * ftz - nz * fty
-                    cy = nz * ftx - nx * ftz
-                    cz = nx * fty - ny * ftx
-                    g = -dt * li / inertia[i]
-                    rx, ry, rz = rolling_torque(wx + g * cx, wy + g * cy, wz + g * cz, abs(fn), wall_mur[w],
-                                                R / inertia[i], dt)
-                    tx += -li * cx - R * rx
-                    ty += -li * cy - R * ry
-                    tz += -li * cz - R * rz
-            force[i, 0], force[i, 1], force[i, 2] = fx, fy, fz
-            torque[i, 0], torque[i, 1], torque[i, 2] = tx, ty, tz
-            if kicks >= 1:
-                _kick_one(i, vel, omg, force, torque, mass, inertia, 0.5 * dt, has_fluid, beta, ugas, fext, impulse)
-            if kicks == 2:
-                _kick_one(i, vel, omg, force, torque, mass, inertia, 0.5 * dt, has_fluid, beta, ugas, fext, impulse)
-                d2 = _drift_one(i, pos, vel, ref, dt)
-                if d2 > dmax[p] or d2 != d2:
-                    dmax[p] = d2
-
-
-@njit(**_OPT)
-def inverses(mass, inertia):
-    """(1/mass, 1/inertia): the pair loop multiplies instead of dividing."""
-    return 1.0 / mass, 1.0 / inertia
-
-
-@njit(**_OPT)
-def forces(pos, vel, omg, rad, mass, inertia, inv_m, inv_i, offsets, nbr, shear, chunk, span, fbuf, tbuf, force,
-           torque, gravity, wall_flags, wall_shear, wall_kind, wall_a, wall_b, wall_mu, wall_mur, pchunk, mat, dt,
-           dt_inc, kicks, has_fluid, beta, ugas, fext, impulse, ref, dmax):
-    """All forces and torques (then the kicks of `_total_forces`).
-    mat = [lz, E*_pp, G*_pp, E*_pw, G*_pw, damp, mu_pp, mur_pp]; inv_m, inv_i
-    = 1/mass, 1/inertia (`inverses`)."""
-    lz, es, gs, esw, gsw, damp, mu, mur = mat[0], mat[1], mat[2], mat[3], mat[4], mat[5], mat[6], mat[7]
-    _pair_forces(pos, vel, omg, rad, inv_m, inv_i, offsets, nbr, shear, chunk, span,
-                 fbuf, tbuf, lz, es, gs, damp, mu, mur, dt, dt_inc)
-    dmax[:] = 0.0
-    _total_forces(pos, vel, omg, rad, mass, inertia, chunk, span, fbuf, tbuf, force, torque, gravity,
-                  wall_flags, wall_shear, wall_kind, wall_a, wall_b, wall_mu, wall_mur,
-                  lz, esw, gsw, damp, dt, dt_inc, pchunk, kicks, has_fluid, beta, ugas, fext, impulse, ref, dmax)
-
-
-@njit(**_OPT)
-def wall_loads(pos, vel, omg, rad, mass, wall_flags, wall_shear, wall_kind, wall_a, wall_b, wall_mu, lz,
-               esw, gsw, damp, out):
-    """out[w] = the force the particles put on wall w, N (minus the walls' contact forces in `_total_forces`,
-    the springs as they stand: no increment)."""
-    out[:, :] = 0.0
-    for i in range(pos.shape[0]):
-        flags = wall_flags[i]
-        if flags == 0:
-            continue
-        R = rad[i]
-        for w in range(wall_kind.shape[0]):
-            if not (flags >> w) & 1:
-                continue
-            d, nx, ny, nz = _wall_gap(wall_kind[w], wall_a, wall_b, w, pos[i, 0], pos[i, 1], pos[i, 2], lz)
-            dn = R - d
-            if dn <= 0.0:
-                continue
-            fn, ftx, fty, ftz, sx, sy, sz = _wall_contact(
-                i, w, dn, nx, ny, nz, R - 0.5 * dn, vel, omg, wall_shear, R, mass[i], esw, gsw, damp, wall_mu[w], 0.0)
-            out[w, 0] -= fn * nx + ftx
-            out[w, 1] -= fn * ny + fty
-            out[w, 2] -= fn * nz + ftz
-
-
-# ----------------------------------------------------------------- integrator
-
-@njit(inline="always", **_OPT)
-def _kick_one(i, vel, omg, force, torque, mass, inertia, h, has_fluid, beta, ugas, fext, impulse):
-    """Half kick of particle i over h = dt/2; drag semi-implicit:
-    v' = (v + h (F + f_ext)/m + h beta u/m) / (1 + h beta/m), impulse += h beta (u - v')."""
-    im = 1.0 / mass[i]
-    if has_fluid:
-        b = beta[i]
-        den = 1.0 + h * b * im
-        for k in range(3):
-            v = (vel[i, k] + h * (force[i, k] + fext[i, k]) * im + h * b * ugas[i, k] * im) / den
-            impulse[i, k] += h * b * (ugas[i, k] - v)
-            vel[i, k] = v
-    else:
-        for k in range(3):
-            vel[i, k] += h * force[i, k] * im
-    ii = 1.0 / inertia[i]
+def _kick_one(p, i, h):
+    """Half kick of particle i over h = dt/2: v += h (F + f_ext) / m, omega += h T / I."""
+    vel, omg, force, torque, ext = p.velocity, p.angular_velocity, p.force, p.torque, p.external_force
+    im = 1.0 / p.mass[i]
+    for k in range(3):
+        vel[i, k] += h * (force[i, k] + ext[i, k]) * im
+    ii = 1.0 / p.inertia[i]
     for k in range(3):
         omg[i, k] += h * torque[i, k] * ii
 
 
 @njit(inline="always", **_OPT)
-def _drift_one(i, pos, vel, ref, dt):
+def _drift_one(p, i, dt):
     """x += dt v; returns the squared displacement since the last build."""
+    pos, vel, ref = p.position, p.velocity, p.reference_position
     d2 = 0.0
     for k in range(3):
         pos[i, k] += dt * vel[i, k]
@@ -634,25 +699,121 @@ def _drift_one(i, pos, vel, ref, dt):
 
 
 @njit(parallel=True, **_OPT)
-def _kick_drift(pos, vel, omg, force, torque, mass, inertia, dt, has_fluid, beta, ugas, fext, impulse, ref,
-                pchunk, dmax):
-    npc = pchunk.shape[0] - 1
-    for p in prange(npc):
-        m = 0.0
-        for i in range(pchunk[p], pchunk[p + 1]):
-            _kick_one(i, vel, omg, force, torque, mass, inertia, 0.5 * dt, has_fluid, beta, ugas, fext, impulse)
-            d2 = _drift_one(i, pos, vel, ref, dt)
-            if d2 > m or d2 != d2:
-                m = d2
-        dmax[p] = m
+def _total_forces(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks):
+    """force = m g + pair forces (buffers summed in chunk order) + walls.
+
+    Then, per particle (so the result does not depend on the chunking):
+    kicks = 0 nothing; 1 the closing half kick of this step; 2 that, the
+    opening half kick of the next step and its drift (max_drift as in `_kick_drift`).
+    """
+    for q in prange(work.particle_chunk.shape[0] - 1):
+        _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q)
 
 
 @njit(**_OPT)
-def run(n_steps, resume, clock, counters,
-        pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids, wall_shear,
-        beta, ugas, fext, has_fluid,
-        offsets, nbr, shear, chunk, span, wall_flags, fbuf, tbuf,
-        wall_kind, wall_a, wall_b, wall_mu, wall_mur, gravity, orig, h, grid, mat, skin, dt):
+def _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q):
+    """`_total_forces` of the particles of range q (work.particle_chunk)."""
+    chunk, span, wall_flags = nl.chunk, nl.span, nl.wall_flags
+    fbuf, tbuf, pchunk, dmax = work.force_buffer, work.torque_buffer, work.particle_chunk, work.max_drift
+    mass, force, torque, wall_shear = p.mass, p.force, p.torque, p.wall_shear
+    nc = chunk.shape[0] - 1
+    nw = wall_shear.shape[1]
+    for i in range(pchunk[q], pchunk[q + 1]):
+        m = mass[i]
+        fx, fy, fz = m * gravity[0], m * gravity[1], m * gravity[2]
+        tx = ty = tz = 0.0
+        for c in range(nc):
+            if chunk[c] <= i < span[c]:
+                fx += fbuf[c, i, 0]
+                fy += fbuf[c, i, 1]
+                fz += fbuf[c, i, 2]
+                tx += tbuf[c, i, 0]
+                ty += tbuf[c, i, 1]
+                tz += tbuf[c, i, 2]
+        flags = wall_flags[i]
+        if flags != 0:
+            for w in range(nw):
+                if not (flags >> w) & 1:
+                    continue
+                dn, f, t, s = _on_wall(p, i, w, walls, lz, dt, dt_inc)
+                wall_shear[i, w, 0], wall_shear[i, w, 1], wall_shear[i, w, 2] = s
+                if dn <= 0.0:
+                    continue
+                fx += f[0]
+                fy += f[1]
+                fz += f[2]
+                tx += t[0]
+                ty += t[1]
+                tz += t[2]
+        force[i, 0], force[i, 1], force[i, 2] = fx, fy, fz
+        torque[i, 0], torque[i, 1], torque[i, 2] = tx, ty, tz
+        if kicks >= 1:
+            _kick_one(p, i, 0.5 * dt)
+        if kicks == 2:
+            _kick_one(p, i, 0.5 * dt)
+            d2 = _drift_one(p, i, dt)
+            if d2 > dmax[q] or d2 != d2:
+                dmax[q] = d2
+
+
+@njit(**_OPT)
+def inverses(p, work):
+    """work.inv_mass, work.inv_inertia = 1/mass, 1/inertia: the pair loop multiplies instead of dividing."""
+    work.inv_mass[:] = 1.0 / p.mass
+    work.inv_inertia[:] = 1.0 / p.inertia
+
+
+@njit(**_OPT)
+def forces(p, nl, work, system, dt_inc, kicks):
+    """All forces and torques (then the kicks of `_total_forces`); dt_inc the
+    spring increment's step (0: the springs stay). Needs `inverses` done."""
+    _pair_forces(p, nl, work, system.pair, system.grid.period, system.dt, dt_inc)
+    work.max_drift[:] = 0.0
+    _total_forces(p, nl, work, system.walls, system.gravity, system.grid.period, system.dt, dt_inc, kicks)
+
+
+@njit(**_OPT)
+def wall_loads(p, nl, walls, lz, out):
+    """out[w] = the force the particles put on wall w, N (minus the walls' contact forces in `_total_forces`,
+    the springs as they stand: no increment)."""
+    out[:, :] = 0.0
+    for i in range(p.position.shape[0]):
+        flags = nl.wall_flags[i]
+        if flags == 0:
+            continue
+        for w in range(walls.kind.shape[0]):
+            if not (flags >> w) & 1:
+                continue
+            dn, f, _, _ = _on_wall(p, i, w, walls, lz, 1.0, 0.0)
+            if dn <= 0.0:
+                continue
+            out[w, 0] -= f[0]
+            out[w, 1] -= f[1]
+            out[w, 2] -= f[2]
+
+
+# ----------------------------------------------------------------- integrator
+
+@njit(parallel=True, **_OPT)
+def _kick_drift(p, work, dt):
+    """The opening half kick and drift of every particle; work.max_drift per range."""
+    for q in prange(work.particle_chunk.shape[0] - 1):
+        _kick_drift_range(p, work, q, dt)
+
+
+@njit(**_OPT)
+def _kick_drift_range(p, work, q, dt):
+    m = 0.0
+    for i in range(work.particle_chunk[q], work.particle_chunk[q + 1]):
+        _kick_one(p, i, 0.5 * dt)
+        d2 = _drift_one(p, i, dt)
+        if d2 > m or d2 != d2:
+            m = d2
+    work.max_drift[q] = m
+
+
+@njit(**_OPT)
+def run(n_steps, resume, clock, counters, p, nl, work, system):
     """Advance up to n_steps velocity-Verlet steps.
 
     clock = [time], counters = [step, builds]. Each step: (rebuild if a
@@ -662,47 +823,41 @@ def run(n_steps, resume, clock, counters,
     previous call returned OVERFLOW at the rebuild). Returns (status, steps
     done, needed capacity).
     """
-    n = pos.shape[0]
-    npc = chunk.shape[0] - 1
-    pchunk = particle_chunks(n, npc)
-    dmax = np.zeros(npc)
-    lim2 = (0.5 * skin) ** 2
-    lz = mat[0]
-    inv_m, inv_i = inverses(mass, inertia)
+    dmax = work.max_drift
+    npc = dmax.shape[0]
+    lim2 = (0.5 * system.grid.skin) ** 2
+    dt = system.dt
+    inverses(p, work)
     if not resume:
-        _kick_drift(pos, vel, omg, force, torque, mass, inertia, dt, has_fluid, beta, ugas, fext, impulse, ref,
-                    pchunk, dmax)
+        _kick_drift(p, work, dt)
     for s in range(n_steps):
         worst = 0.0
-        for p in range(npc):
-            if dmax[p] > worst or dmax[p] != dmax[p]:
-                worst = dmax[p]
+        for q in range(npc):
+            if dmax[q] > worst or dmax[q] != dmax[q]:
+                worst = dmax[q]
         if not math.isfinite(worst):
-            return NOT_FINITE, s, 0
+            return Status.NOT_FINITE, s, 0
         if worst > lim2 or (resume and s == 0):
-            status, m = rebuild(pos, vel, omg, force, torque, impulse, ref, rad, mass, inertia, ids, wall_shear,
-                                beta, ugas, fext, has_fluid, offsets, nbr, shear, chunk, span, wall_flags,
-                                wall_kind, wall_a, wall_b, orig, h, grid, skin, lz)
-            if status != OK:
+            status, m = rebuild(p, nl, system.walls, system.grid)
+            if status != Status.OK:
                 return status, s, m
             counters[1] += 1
-            inv_m, inv_i = inverses(mass, inertia)
+            inverses(p, work)
         kicks = 2 if s + 1 < n_steps else 1
-        forces(pos, vel, omg, rad, mass, inertia, inv_m, inv_i, offsets, nbr, shear, chunk, span, fbuf, tbuf,
-               force, torque, gravity, wall_flags, wall_shear, wall_kind, wall_a, wall_b, wall_mu, wall_mur, pchunk, mat, dt, dt,
-               kicks, has_fluid, beta, ugas, fext, impulse, ref, dmax)
+        forces(p, nl, work, system, dt, kicks)
         clock[0] += dt
         counters[0] += 1
-    return OK, n_steps, 0
+    return Status.OK, n_steps, 0
 
 
 # ----------------------------------------------------------------- diagnostics
 
 @njit(**_OPT)
-def elastic_energy(pos, rad, offsets, nbr, wall_flags, wall_kind, wall_a, wall_b, mat):
+def elastic_energy(p, nl, system):
     """Stored Hertz energy (8/15) E* sqrt(R*) dn^(5/2) of pairs and walls, J
     (the tangential springs are not counted)."""
-    lz, es, esw = mat[0], mat[1], mat[3]
+    pos, rad, offsets, nbr = p.position, p.radius, nl.offsets, nl.neighbours
+    walls, lz, es, esw = system.walls, system.grid.period, system.pair.modulus, system.walls.modulus
     n = pos.shape[0]
     e = 0.0
     for i in range(n):
@@ -712,9 +867,9 @@ def elastic_energy(pos, rad, offsets, nbr, wall_flags, wall_kind, wall_a, wall_b
             if dn > 0.0:
                 rstar = rad[i] * rad[j] / (rad[i] + rad[j])
                 e += 8.0 / 15.0 * es * math.sqrt(rstar) * dn ** 2.5
-        for w in range(wall_kind.shape[0]):
-            if (wall_flags[i] >> w) & 1:
-                d, _, _, _ = _wall_gap(wall_kind[w], wall_a, wall_b, w, pos[i, 0], pos[i, 1], pos[i, 2], lz)
+        for w in range(walls.kind.shape[0]):
+            if (nl.wall_flags[i] >> w) & 1:
+                d, _ = _wall_gap(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], lz)
                 dn = rad[i] - d
                 if dn > 0.0:
                     e += 8.0 / 15.0 * esw * math.sqrt(rad[i]) * dn ** 2.5
@@ -722,8 +877,9 @@ def elastic_energy(pos, rad, offsets, nbr, wall_flags, wall_kind, wall_a, wall_b
 
 
 @njit(**_OPT)
-def count_contacts(pos, rad, offsets, nbr, lz):
+def count_contacts(p, nl, lz):
     """Particle-particle contacts (overlap > 0) of each particle, (N,) int64."""
+    pos, rad, offsets, nbr = p.position, p.radius, nl.offsets, nl.neighbours
     n = pos.shape[0]
     out = np.zeros(n, np.int64)
     for i in range(n):

@@ -26,16 +26,18 @@ from tuyere.errors import CaseError
 from tuyere.io.rundir import h5_atomic
 from tuyere.particles.state import ParticleState
 
-FORMAT = "tuyere.particles.state/1"
+FORMAT = "tuyere.particles.state/2"
+#: older formats still read: the arrays they hold that the state no longer has (in the checksum, then dropped)
+_OLDER = {"tuyere.particles.state/1": ("fluid_impulse",)}
 _SCALARS = ("time", "step", "builds", "list_built")
 _LIST = ("neighbours", "shear")
 _UNITS = {"position": "m", "velocity": "m/s", "angular_velocity": "rad/s", "radius": "m", "mass": "kg",
-          "inertia": "kg m^2", "force": "N", "torque": "N m", "fluid_impulse": "N s", "wall_shear": "m",
+          "inertia": "kg m^2", "force": "N", "torque": "N m", "wall_shear": "m",
           "shear": "m", "reference_position": "m"}
 
 
 _FLOATS = ("position", "velocity", "angular_velocity", "radius", "mass", "inertia", "force", "torque",
-           "fluid_impulse", "wall_shear", "shear", "reference_position")
+           "wall_shear", "shear", "reference_position")
 _INTS = {"ids": np.int64, "offsets": np.int64, "neighbours": np.int32, "wall_flags": np.int64, "chunk": np.int64,
          "span": np.int64}
 
@@ -82,16 +84,18 @@ def load_state(path: str | Path) -> ParticleState:
     """
     try:
         with h5py.File(path, "r") as f:
-            if f.attrs.get("format") != FORMAT:
-                raise KeyError(f"format {f.attrs.get('format')!r}, {FORMAT!r} expected")
+            fmt = f.attrs.get("format")
+            if fmt != FORMAT and fmt not in _OLDER:
+                raise KeyError(f"format {fmt!r}, {FORMAT!r} expected")
             kw = {fl.name: f[fl.name][...] for fl in fields(ParticleState) if fl.name not in _SCALARS}
+            dropped = {name: f[name][...] for name in _OLDER.get(fmt, ())}
             cap = int(f.attrs["capacity"])
             scal = dict(time=float(f.attrs["time"]), step=int(f.attrs["step"]), builds=int(f.attrs["builds"]),
                         list_built=bool(f.attrs["list_built"]))
             stored = f.attrs.get("sha256")  # absent in files written before it was added
     except (OSError, KeyError, ValueError, TypeError) as err:
         raise CaseError(f"{path}: not a readable particle state ({err})") from None
-    if stored is not None and _digest(kw, {**scal, "capacity": cap}) != stored:
+    if stored is not None and _digest({**kw, **dropped}, {**scal, "capacity": cap}) != stored:
         raise CaseError(f"{path}: damaged (its arrays do not match the checksum written with them)")
     _check_arrays(path, kw, cap)
     for name in _LIST:
@@ -121,7 +125,7 @@ def _check_arrays(path, kw: dict, capacity: int) -> None:
     c = kw["span"].shape[0] if kw["span"].ndim == 1 else 0
     m = len(kw["neighbours"])
     shapes = {"position": (n, 3), "velocity": (n, 3), "angular_velocity": (n, 3), "mass": (n,), "inertia": (n,),
-              "force": (n, 3), "torque": (n, 3), "ids": (n,), "fluid_impulse": (n, 3), "wall_shear": (n, w, 3),
+              "force": (n, 3), "torque": (n, 3), "ids": (n,), "wall_shear": (n, w, 3),
               "offsets": (n + 1,), "neighbours": (m,), "shear": (m, 3), "reference_position": (n, 3),
               "wall_flags": (n,), "chunk": (c + 1,), "span": (c,)}
     for name, shape in shapes.items():

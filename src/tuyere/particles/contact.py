@@ -88,10 +88,11 @@ def hertz_mindlin(overlap, normal_velocity, tangential_velocity, spring, normal,
     vt = np.asarray(tangential_velocity, float)
     s = np.asarray(spring, float)
     n = np.asarray(normal, float)
-    out = _kernels.hertz_mindlin(float(overlap), float(normal_velocity), vt[0], vt[1], vt[2], s[0], s[1], s[2],
-                                 n[0], n[1], n[2], reduced_radius, reduced_mass, modulus, shear_modulus,
-                                 damping_factor(restitution), friction, dt)
-    return out[0], np.array(out[1:4]), np.array(out[4:7])
+    law = _kernels.ContactLaw(float(modulus), float(shear_modulus), damping_factor(restitution), float(friction), 0.0)
+    fn, ft, spring = _kernels.hertz_mindlin(float(overlap), float(normal_velocity), tuple(map(float, vt)),
+                                            tuple(map(float, s)), tuple(map(float, n)), float(reduced_radius),
+                                            float(reduced_mass), law, float(dt))
+    return fn, np.array(ft), np.array(spring)
 
 
 def rolling_torque(relative_angular_velocity, normal_force, *, rolling_friction, radius, arm_over_inertia, dt,
@@ -113,5 +114,6 @@ def rolling_torque(relative_angular_velocity, normal_force, *, rolling_friction,
     rolls, w_hat differs from the current spin's direction by O(dt).
     """
     w = np.asarray(relative_angular_velocity, float) + np.asarray(spin_change, float)
-    m = _kernels.rolling_torque(w[0], w[1], w[2], abs(float(normal_force)), rolling_friction, arm_over_inertia, dt)
+    m = _kernels.rolling_torque(tuple(map(float, w)), abs(float(normal_force)), float(rolling_friction),
+                                float(arm_over_inertia), float(dt))
     return -radius * np.array(m)

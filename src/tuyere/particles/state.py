@@ -1,31 +1,12 @@
-"""The particle state and the fluid forcing the gas hands to the DEM."""
+"""The particle state."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import NamedTuple
 
 import numba
 import numpy as np
-
-
-class FluidForcing(NamedTuple):
-    """Gas forcing held constant over one `DEMSystem.step` call.
-
-    drag_coefficient : ndarray of shape (N,), kg/s
-        beta_i of F_D,i = beta_i (u_i - v_i); treated semi-implicitly.
-    gas_velocity : ndarray of shape (N, 3), m/s
-        Gas velocity u_i at particle i.
-    force : ndarray of shape (N, 3), N
-        Any explicit force (e.g. the pressure-gradient force -V_i grad p).
-
-    Indexed in the state's current particle order (see `ParticleState.ids`).
-    """
-
-    drag_coefficient: np.ndarray
-    gas_velocity: np.ndarray
-    force: np.ndarray
 
 
 @dataclass(eq=False)
@@ -50,14 +31,11 @@ class ParticleState:
         0.4 m R^2.
     force : ndarray of shape (N, 3), N
         Contact + gravity forces at the current positions (velocity Verlet
-        keeps them for the next half kick; fluid forces are not included).
+        keeps them for the next half kick; an external force is not included).
     torque : ndarray of shape (N, 3), N m
         Contact and rolling-resistance torques about the centres.
     ids : ndarray of shape (N,), int64
         Original index of each row.
-    fluid_impulse : ndarray of shape (N, 3), N s
-        Drag impulse sum dt beta (u - v') given to each particle since it was
-        last zeroed (`reset_fluid_impulse`); the gas receives minus this.
     time : float, s
     step : int
         Steps taken since the packing.
@@ -93,7 +71,6 @@ class ParticleState:
     force: np.ndarray
     torque: np.ndarray
     ids: np.ndarray
-    fluid_impulse: np.ndarray
     wall_shear: np.ndarray
     offsets: np.ndarray
     neighbours: np.ndarray
@@ -137,7 +114,7 @@ class ParticleState:
         return cls(
             position=pos, velocity=vec(velocity), angular_velocity=vec(angular_velocity), radius=rad,
             mass=mass, inertia=0.4 * mass * rad**2, force=np.zeros((n, 3)), torque=np.zeros((n, 3)),
-            ids=np.arange(n, dtype=np.int64), fluid_impulse=np.zeros((n, 3)),
+            ids=np.arange(n, dtype=np.int64),
             wall_shear=np.zeros((n, n_walls, 3)), offsets=np.zeros(n + 1, np.int64),
             neighbours=np.zeros(cap, np.int32), shear=np.zeros((cap, 3)),
             reference_position=pos.copy(), wall_flags=np.zeros(n, np.int64),
@@ -157,10 +134,6 @@ class ParticleState:
         """A deep copy."""
         return ParticleState(**{f.name: (v.copy() if isinstance(v := getattr(self, f.name), np.ndarray) else v)
                                 for f in fields(self)})
-
-    def reset_fluid_impulse(self) -> None:
-        """Zero `fluid_impulse` (the coupling does this after reading it)."""
-        self.fluid_impulse[...] = 0.0
 
     def grow_list(self, needed: int) -> None:
         """Reallocate the neighbour list for at least ``needed`` pairs (x1.3),

@@ -7,15 +7,12 @@ law with R_wall = m_wall = inf and the wall material. Gravity, periodic z.
 
 Time integration: velocity Verlet with rotation (kick-drift-kick)::
 
-    v += dt/2 F/m,  w += dt/2 T/I          (drag semi-implicit, see below)
+    v += dt/2 (F + f)/m,  w += dt/2 T/I
     x += dt v                              (rebuild the list if needed)
     F, T = forces(x, v, w)                 (v, w at the half step)
-    v += dt/2 F/m,  w += dt/2 T/I
+    v += dt/2 (F + f)/m,  w += dt/2 T/I
 
-With a `FluidForcing`, each half kick (h = dt/2) is
-v' = (v + h (F + f)/m + h beta u/m) / (1 + h beta/m), and
-``state.fluid_impulse += h beta (u - v')``: the momentum the particle received
-from the gas, exactly (to round-off) what the gas must lose.
+with f an external force held over a `DEMSystem.step` call (the gas's).
 """
 
 from __future__ import annotations
@@ -29,7 +26,7 @@ from tuyere.constants import STANDARD_GRAVITY
 from tuyere.errors import CaseError, SimulationError
 from tuyere.particles import _kernels
 from tuyere.particles.contact import damping_factor, effective_modulus, effective_shear_modulus, young_modulus
-from tuyere.particles.state import FluidForcing, ParticleState
+from tuyere.particles.state import ParticleState
 
 GRAVITY = (0.0, -STANDARD_GRAVITY, 0.0)
 
@@ -179,53 +176,61 @@ class DEMSystem:
             skin=case.dem.skin,
         )
 
-    # ------------------------------------------------------------ arrays for the kernels
+    # ------------------------------------------------------------ the kernels' arguments
 
-    def _arrays(self):
-        if "arrays" not in self._cache:
+    def _kernel_system(self) -> _kernels.System:
+        """This system as the kernels take it (built once)."""
+        if "system" not in self._cache:
             lo, hi = np.array(self.lo), np.array(self.hi)
             ext = hi - lo
-            grid = np.maximum(1, np.floor(ext / self.cell_size)).astype(np.int64)
-            h = ext / grid
+            shape = np.maximum(1, np.floor(ext / self.cell_size)).astype(np.int64)
             w = self.walls
-            wall = dict(
-                wall_kind=np.array([_kernels.PLANE if x.kind == "plane" else _kernels.BOX for x in w], np.int64),
-                wall_a=np.array([x.a for x in w], float).reshape(-1, 3),
-                wall_b=np.array([x.b for x in w], float).reshape(-1, 3),
-                wall_mu=np.array([x.friction for x in w], float),
-                wall_mur=np.array([x.rolling_friction for x in w], float),
-            )
-            mat = np.array([ext[2], self.modulus, self.shear_modulus, self.wall_modulus, self.wall_shear_modulus,
-                            damping_factor(self.restitution), self.friction, self.rolling_friction])
-            self._cache["arrays"] = dict(orig=lo, h=h, grid=grid, mat=mat, gravity=np.array(self.gravity), **wall)
-        return self._cache["arrays"]
+            damping = damping_factor(self.restitution)
+            walls = _kernels.Walls(
+                kind=np.array([_kernels.WallKind.PLANE if x.kind == "plane" else _kernels.WallKind.BOX for x in w],
+                              np.int64),
+                a=np.array([x.a for x in w], float).reshape(-1, 3),
+                b=np.array([x.b for x in w], float).reshape(-1, 3),
+                friction=np.array([x.friction for x in w], float),
+                rolling_friction=np.array([x.rolling_friction for x in w], float),
+                modulus=float(self.wall_modulus), shear_modulus=float(self.wall_shear_modulus), damping=damping)
+            pair = _kernels.ContactLaw(float(self.modulus), float(self.shear_modulus), damping, float(self.friction),
+                                       float(self.rolling_friction))
+            grid = _kernels.Grid(origin=lo, spacing=ext / shape, shape=shape, period=float(ext[2]),
+                                 skin=float(self.skin))
+            self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt))
+        return self._cache["system"]
 
-    def _buffers(self, state):
+    def _workspace(self, state) -> _kernels.Workspace:
         key = (state.count, state.chunk.shape[0] - 1)
-        if self._cache.get("buf_key") != key:
-            self._cache["buf_key"] = key
-            self._cache["buf"] = (np.zeros((key[1], key[0], 3)), np.zeros((key[1], key[0], 3)))
-        return self._cache["buf"]
+        if self._cache.get("work_key") != key:
+            self._cache["work_key"] = key
+            self._cache["work"] = _kernels.workspace(*key)
+        return self._cache["work"]
 
-    def _fluid(self, state, fluid):
+    @staticmethod
+    def _particles(state, force=None) -> _kernels.Particles:
+        """The state's per-particle arrays, with the external force (N, 3) N (a copy: a build permutes it)."""
         n = state.count
-        if fluid is None:
-            return np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)), False
-        beta = np.array(fluid.drag_coefficient, dtype=np.float64).reshape(n)
-        u = np.array(fluid.gas_velocity, dtype=np.float64).reshape(n, 3)
-        f = np.array(fluid.force, dtype=np.float64).reshape(n, 3)
-        return beta, u, f, True
+        if force is None:
+            ext = np.zeros((n, 3))
+        else:
+            ext = np.array(force, dtype=np.float64).reshape(n, 3)
+        return _kernels.Particles(state.position, state.velocity, state.angular_velocity, state.force, state.torque,
+                                  state.reference_position, ext, state.radius, state.mass, state.inertia, state.ids,
+                                  state.wall_shear)
 
-    def _rebuild(self, state, fl):
-        a = self._arrays()
+    @staticmethod
+    def _neighbours(state) -> _kernels.NeighbourList:
+        return _kernels.NeighbourList(state.offsets, state.neighbours, state.shear, state.wall_flags, state.chunk,
+                                      state.span)
+
+    def _rebuild(self, state):
+        s = self._kernel_system()
+        p = self._particles(state)
         while True:
-            status, needed = _kernels.rebuild(
-                state.position, state.velocity, state.angular_velocity, state.force, state.torque,
-                state.fluid_impulse, state.reference_position, state.radius, state.mass, state.inertia, state.ids,
-                state.wall_shear, *fl, state.offsets, state.neighbours, state.shear, state.chunk, state.span,
-                state.wall_flags, a["wall_kind"], a["wall_a"], a["wall_b"], a["orig"], a["h"], a["grid"],
-                self.skin, a["mat"][0])
-            if status == _kernels.OK:
+            status, needed = _kernels.rebuild(p, self._neighbours(state), s.walls, s.grid)
+            if status == _kernels.Status.OK:
                 break
             state.grow_list(needed)
         state.builds += 1
@@ -233,16 +238,9 @@ class DEMSystem:
 
     def _forces(self, state, dt_inc):
         """Forces and torques at the current state, no kicks."""
-        a = self._arrays()
-        beta, u, f, has = self._fluid(state, None)
-        fbuf, tbuf = self._buffers(state)
-        _kernels.forces(
-            state.position, state.velocity, state.angular_velocity, state.radius, state.mass, state.inertia,
-            *_kernels.inverses(state.mass, state.inertia), state.offsets, state.neighbours, state.shear, state.chunk, state.span, fbuf, tbuf, state.force,
-            state.torque, a["gravity"], state.wall_flags, state.wall_shear, a["wall_kind"], a["wall_a"], a["wall_b"],
-            a["wall_mu"], a["wall_mur"], _kernels.particle_chunks(state.count, state.chunk.shape[0] - 1), a["mat"],
-            self.dt, dt_inc, 0, has, beta, u, f, state.fluid_impulse, state.reference_position,
-            np.zeros(state.chunk.shape[0] - 1))
+        p, work = self._particles(state), self._workspace(state)
+        _kernels.inverses(p, work)
+        _kernels.forces(p, self._neighbours(state), work, self._kernel_system(), dt_inc, 0)
 
     def _check(self, state):
         if state.wall_shear.shape[1:] != (len(self.walls), 3):
@@ -255,32 +253,34 @@ class DEMSystem:
         the bed's weight goes (e.g. the share the front and back walls carry, Janssen's effect)."""
         if not state.list_built:
             self.prepare(state)
-        a = self._arrays()
+        s = self._kernel_system()
         out = np.zeros((len(self.walls), 3))
-        _kernels.wall_loads(state.position, state.velocity, state.angular_velocity, state.radius, state.mass,
-                            state.wall_flags, state.wall_shear, a["wall_kind"], a["wall_a"], a["wall_b"],
-                            a["wall_mu"], a["mat"][0], a["mat"][3], a["mat"][4], a["mat"][5], out)
+        _kernels.wall_loads(self._particles(state), self._neighbours(state), s.walls, s.grid.period, out)
         return {w.name: out[k] for k, w in enumerate(self.walls)}
 
     def prepare(self, state: ParticleState) -> None:
         """Build the neighbour list and the forces of a fresh state (done by
         `step` when needed; the springs are not advanced)."""
         self._check(state)
-        self._rebuild(state, self._fluid(state, None))
+        self._rebuild(state)
         self._forces(state, 0.0)
 
     # ------------------------------------------------------------ stepping
 
-    def step(self, state: ParticleState, n_steps: int, fluid: FluidForcing | None = None) -> None:
+    def step(self, state: ParticleState, n_steps: int, force: np.ndarray | None = None) -> None:
         """Advance ``state`` in place by ``n_steps`` steps of `dt`.
 
         The step loop runs in one compiled call (a second one only if the
         neighbour list outgrew its capacity, after the state reallocated it).
         The list is rebuilt (and the particles re-sorted by cell, carrying
         the contact history) only when some particle moved more than skin/2
-        since the last build. ``fluid`` is held constant over the call and is
-        indexed in the state's order at the call; `state.fluid_impulse`
-        accumulates the drag impulse (see the module docstring).
+        since the last build.
+
+        Parameters
+        ----------
+        force : array_like of shape (N, 3), optional
+            An external force on each particle, N (e.g. the gas's), held over
+            the call and indexed in the state's order at the call.
 
         Raises
         ------
@@ -291,36 +291,30 @@ class DEMSystem:
         self._check(state)
         if not state.list_built:
             self.prepare(state)
-        fl = self._fluid(state, fluid)
+        p = self._particles(state, force)
         clock = np.array([state.time])
         counters = np.array([state.step, state.builds], np.int64)
         threads = numba.get_num_threads()
         if state.count < SERIAL_BELOW:
             numba.set_num_threads(1)
         try:
-            self._run(state, n_steps, fl, clock, counters)
+            self._run(state, n_steps, p, clock, counters)
         finally:
             numba.set_num_threads(threads)
         self._check_inside(state)
 
-    def _run(self, state, n_steps, fl, clock, counters):
-        a = self._arrays()
-        fbuf, tbuf = self._buffers(state)
+    def _run(self, state, n_steps, p, clock, counters):
+        system, work = self._kernel_system(), self._workspace(state)
         done, resume = 0, False
         while done < n_steps:
-            status, k, needed = _kernels.run(
-                n_steps - done, resume, clock, counters,
-                state.position, state.velocity, state.angular_velocity, state.force, state.torque,
-                state.fluid_impulse, state.reference_position, state.radius, state.mass, state.inertia, state.ids,
-                state.wall_shear, *fl, state.offsets, state.neighbours, state.shear, state.chunk, state.span,
-                state.wall_flags, fbuf, tbuf, a["wall_kind"], a["wall_a"], a["wall_b"], a["wall_mu"], a["wall_mur"],
-                a["gravity"], a["orig"], a["h"], a["grid"], a["mat"], self.skin, self.dt)
+            status, k, needed = _kernels.run(n_steps - done, resume, clock, counters, p, self._neighbours(state),
+                                             work, system)
             done += k
             state.time, state.step, state.builds = float(clock[0]), int(counters[0]), int(counters[1])
-            if status == _kernels.OVERFLOW:
+            if status == _kernels.Status.OVERFLOW:
                 state.grow_list(needed)
                 resume = True
-            elif status == _kernels.NOT_FINITE:
+            elif status == _kernels.Status.NOT_FINITE:
                 raise SimulationError(f"DEM: a particle position became NaN/inf at t = {state.time:.6g} s "
                                       f"(step {state.step}); dt = {self.dt:g} s may be too large")
             else:
@@ -342,16 +336,14 @@ class DEMSystem:
         sum (8/15) E* sqrt(R*) dn^(5/2) over pairs and wall contacts."""
         if not state.list_built:
             self.prepare(state)
-        a = self._arrays()
-        return float(_kernels.elastic_energy(state.position, state.radius, state.offsets, state.neighbours,
-                                             state.wall_flags, a["wall_kind"], a["wall_a"], a["wall_b"], a["mat"]))
+        return float(_kernels.elastic_energy(self._particles(state), self._neighbours(state), self._kernel_system()))
 
     def contacts_per_particle(self, state: ParticleState) -> np.ndarray:
         """Particle-particle contacts (overlap > 0) of each particle, (N,) int."""
         if not state.list_built:
             self.prepare(state)
-        return _kernels.count_contacts(state.position, state.radius, state.offsets, state.neighbours,
-                                       self._arrays()["mat"][0])
+        return _kernels.count_contacts(self._particles(state), self._neighbours(state),
+                                       self._kernel_system().grid.period)
 
     def new_state(self, position, radius, density, **kw) -> ParticleState:
         """`ParticleState.create` with this system's wall count."""
