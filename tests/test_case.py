@@ -155,3 +155,25 @@ def test_empty_case_file_refused(tmp_path, text):
     path.write_text(text)
     with pytest.raises(CaseError, match="empty case file"):
         load_case(str(path))
+
+
+def _registries():
+    from tuyere.coupling.drag import DRAG_LAWS
+    from tuyere.coupling.formulation import FORMULATIONS
+    from tuyere.coupling.subpoints import MAPPINGS
+
+    return {"coupling.drag": DRAG_LAWS, "coupling.void_fraction": MAPPINGS, "coupling.formulation": FORMULATIONS}
+
+
+@pytest.mark.parametrize("key", sorted(_registries()))
+def test_the_schemas_choices_are_the_registrys_names(key):
+    """Each registered name is a valid choice (a new one is offered the moment it is registered), nothing else is."""
+    section, field = key.split(".")
+    names = _registries()[key]
+    free = ["coupling.pressure_gradient_force=false"]  # model B refuses the pressure-gradient force
+    for name in names:
+        assert getattr(getattr(load_case("tiny", [*free, f"{key}='{name}'"]), section), field) == name
+    with pytest.raises(CaseError) as err:
+        load_case("tiny", [f"{key}='no-such-{field}'"])
+    msg = str(err.value)
+    assert key in msg and all(repr(name) in msg for name in names)

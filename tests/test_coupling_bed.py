@@ -13,6 +13,7 @@ import pytest
 
 from tuyere.case import load_case
 from tuyere.coupling.drag import DRAG_LAWS
+from tuyere.coupling.formulation import FORMULATIONS as REGISTERED
 from tuyere.coupling.stepper import CoupledStepper
 from tuyere.gas import GasGrid
 
@@ -35,6 +36,10 @@ FORMULATIONS = {
     ("paper", True): (EPS, EPS * (2 - EPS)),
     ("paper", False): (EPS, EPS),
 }
+
+
+def test_the_table_covers_every_formulation():
+    assert {name for name, _ in FORMULATIONS} == set(REGISTERED)
 
 
 def formulation_overrides(formulation, pressure_force):

@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 
 from tuyere.coupling.drag import DRAG_LAWS, ergun, gidaspow, particle_drag_coefficient, wen_yu
-from tuyere.coupling.void_fraction import (
-    MAPPINGS, CellGeometry, divided_points, map_particles, void_fraction,
-)
+from tuyere.coupling.subpoints import MAPPINGS, divided_points
+from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
 
 GEOM = CellGeometry(np.zeros(3), np.full(3, 0.044), (6, 5, 4))
 
@@ -66,11 +65,20 @@ def test_periodic_z_wraps_subpoints():
     assert share.sum() == pytest.approx(1.0)
 
 
-def test_interpolate_is_exact_on_constants_and_adjoint_to_distribute():
+@pytest.mark.parametrize("method", MAPPINGS)
+def test_every_mapping_keeps_the_sphere_inside_and_its_centroid(method):
+    pts = MAPPINGS[method]()
+    assert pts.ndim == 2 and pts.shape[1] == 3 and len(pts) >= 1
+    assert np.linalg.norm(pts, axis=1).max() < 1  # every sub-point inside the sphere
+    assert np.linalg.norm(pts.mean(axis=0)) < 1e-2  # the mapped volume's centroid is the centre
+
+
+@pytest.mark.parametrize("method", MAPPINGS)
+def test_interpolate_is_exact_on_constants_and_adjoint_to_distribute(method):
     rng = np.random.default_rng(1)
     pos = rng.uniform([0.03, 0.03, 0.0], [0.23, 0.19, 0.176], size=(50, 3))
     rad = np.full(50, 0.02)
-    cmap = map_particles(pos, rad, GEOM)
+    cmap = map_particles(pos, rad, GEOM, method=method)
     assert np.allclose(cmap.interpolate(np.full(GEOM.shape, 3.5)), 3.5)
     # sum_i q_i phi(x_i) = sum_c Q_c phi_c: the same weights both ways
     q = rng.normal(size=50)
@@ -121,6 +129,23 @@ def test_every_drag_law_is_positive_and_finite(law):
     eps, slip = np.meshgrid(np.linspace(0.3, 0.999, 50), np.logspace(-6, 3, 50))
     beta = DRAG_LAWS[law](eps, slip, 0.0035, 1.23, 1.78e-5)
     assert np.all(np.isfinite(beta)) and np.all(beta > 0)
+
+
+@pytest.mark.parametrize("law", DRAG_LAWS)
+def test_every_drag_law_is_dimensionally_consistent(law):
+    # beta d^2 / mu is a function of eps and Re = rho d |u - v| / mu alone: doubling d and tripling mu
+    # with rho x 3/2 (the same Re) leaves it unchanged; and in creeping flow beta is viscous, ~ mu and
+    # free of rho (at Re < 3e-8 the inertial terms are below 0.15 Re^0.687 = 1e-6 of it; Wen-Yu floors
+    # Re at 1e-12)
+    eps, slip = np.meshgrid(np.linspace(0.35, 0.99, 40), np.logspace(-4, 2, 40))
+    d, rho, mu = 0.004, 1.2, 1.8e-5
+    group = DRAG_LAWS[law](eps, slip, d, rho, mu) * d**2 / mu
+    scaled = DRAG_LAWS[law](eps, slip, 2 * d, 1.5 * rho, 3 * mu) * (2 * d) ** 2 / (3 * mu)
+    assert np.allclose(scaled, group, rtol=1e-12, atol=0)
+    eps, slip = eps[0], 1e-11  # Re 9e-11 to 3e-8
+    creeping = DRAG_LAWS[law](eps, slip, d, rho, mu)
+    assert DRAG_LAWS[law](eps, slip, d, 10 * rho, mu) == pytest.approx(creeping, rel=3e-6)
+    assert DRAG_LAWS[law](eps, slip, d, rho, 10 * mu) == pytest.approx(10 * creeping, rel=3e-6)
 
 
 def test_the_blended_gidaspow_has_no_jump_and_keeps_its_limits():

@@ -20,6 +20,8 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from tuyere.coupling.drag import DRAG_LAWS
+from tuyere.coupling.formulation import FORMULATIONS
+from tuyere.coupling.subpoints import MAPPINGS
 from tuyere.errors import CaseError
 
 #: DEM steps above this fraction of the Rayleigh step are refused unless forced.
@@ -170,7 +172,8 @@ class Blast(_Section):
 class Coupling(_Section):
     """Gas-particle coupling."""
 
-    void_fraction: Literal["divided", "centre"] = Field("divided", description="mapping of particle volume to cells")
+    void_fraction: Literal[tuple(MAPPINGS)] = Field("divided", description="mapping of particle volume to cells "
+                                                   "(tuyere.coupling.subpoints.MAPPINGS)")
     void_fraction_min: float = Field(0.3, gt=0, lt=1, description="floor on the gas volume fraction")
     void_fraction_rate: bool = Field(True, description="keep de/dt in the gas continuity de/dt + div(e u) = 0; "
                                      "false solves div(e u) = 0 (the gas the particles displace is not conserved)")
@@ -180,8 +183,8 @@ class Coupling(_Section):
                                            "gidaspow (Ergun below e = 0.8, Wen-Yu above), huilin-gidaspow "
                                            "(the two blended over e = 0.8 +- 0.02), ergun, wen-yu")
     pressure_gradient_force: bool = Field(True, description="apply -V grad p to the particles")
-    formulation: Literal["A", "B", "paper"] = Field(
-        "A", description="A: gas -e grad p, particles drag + pressure gradient force (model A of Zhou et al. "
+    formulation: Literal[tuple(FORMULATIONS)] = Field(
+        "A", description="tuyere.coupling.formulation.FORMULATIONS: A: gas -e grad p, particles drag + pressure gradient force (model A of Zhou et al. "
         "2010); B: gas -grad p, particles the drag / e and buoyancy (their model B); paper: gas -grad p (the "
         "paper's eq. 5 as printed) with the model-A drag (eq. 8), the pressure gradient force per "
         "pressure_gradient_force")
@@ -189,7 +192,7 @@ class Coupling(_Section):
 
     @model_validator(mode="after")
     def _model_b_force(self):
-        if self.formulation == "B" and self.pressure_gradient_force:
+        if FORMULATIONS[self.formulation].buoyancy and self.pressure_gradient_force:
             raise ValueError("pressure_gradient_force: model B carries the pressure gradient in its drag "
                              "(K / e); set it false with coupling.formulation = \"B\"")
         return self

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tuyere.coupling.void_fraction import MAPPINGS, GridMap, subpoint_index
+from tuyere.coupling.subpoints import MAPPINGS
+from tuyere.coupling.void_fraction import GridMap, subpoint_index
 
 SOLVED_STATUSES = (0, 2)  # the gas's SOLVED and OUTFLOW faces
 

@@ -14,8 +14,8 @@ DEM steps:
    plus -V_i grad p (switchable), held over the n DEM steps; their drag is
    not stiff (m_i / K_i ~ 0.1-1 s, far above Dt), so it is explicit there.
 
-`coupling.formulation` picks how the pressure enters (Zhou et al., J. Fluid
-Mech. 661 (2010) 482): "A" as above with the gas's -e grad p; "B" the gas's
+`coupling.formulation` picks how the pressure enters
+(`tuyere.coupling.formulation`; Zhou et al., J. Fluid Mech. 661 (2010) 482): "A" as above with the gas's -e grad p; "B" the gas's
 -grad p and K_B = K_i / e_i, the particles the drag K_B (u' - v) and their
 buoyancy -V_i rho_g g only; "paper" the gas's -grad p (the paper's eq. 5 as
 printed) with the model-A K_i and, as switched, -V_i grad p. In a steady
@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuyere.coupling.drag import particle_drag_coefficient
+from tuyere.coupling.formulation import FORMULATIONS
 from tuyere.coupling.exchange import face_maps, face_pressure_gradient, face_sink, gas_velocity_at_particles
 from tuyere.coupling.smoothing import SolidSmoothing
 from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
@@ -78,7 +79,7 @@ class CoupledStepper:
         self.method, self.eps_min, self.law = c.void_fraction, c.void_fraction_min, c.drag
         self.smoothing = SolidSmoothing.of_grid(self.grid, c.smoothing_length) if c.smoothing_length > 0 else None
         self.pressure_force = c.pressure_gradient_force
-        self.formulation = c.formulation
+        self.formulation = FORMULATIONS[c.formulation]
         self.rho, self.mu = case.gas.density, case.gas.viscosity
         self.exchange = Exchange()
         self.gas_step_interval = round(case.gas.step / case.dem.step)  # 0: automatic (whole: `Case` checks it)
@@ -117,7 +118,7 @@ class CoupledStepper:
         eps_i = cmap.interpolate(eps)
         slip = np.linalg.norm(gas_velocity_at_particles(maps, gas_state.u) - v, axis=1)
         k = particle_drag_coefficient(self.law, eps_i, slip, rad, self.rho, self.mu)
-        if self.formulation == "B":
+        if self.formulation.drag_over_void_fraction:
             k = k / eps_i  # model B: the drag carries the pressure gradient, K_B = K_A / e
         sink = face_sink(maps, k, v, self.grid.cell_volume)
         try:
@@ -132,8 +133,8 @@ class CoupledStepper:
         u_new = gas_velocity_at_particles(maps, new.u)
         drag = k[:, None] * (u_new - v)
         force = drag.copy()
-        if self.formulation == "B":
-            force -= vol[:, None] * self.rho * np.asarray(self.dem.gravity)  # buoyancy
+        if self.formulation.buoyancy:
+            force -= vol[:, None] * self.rho * np.asarray(self.dem.gravity)
         elif self.pressure_force:
             grad = gas_velocity_at_particles(maps, face_pressure_gradient(self.grid, new.p))
             # the gas stores p - rho g.x: grad p = grad p_mod + rho g

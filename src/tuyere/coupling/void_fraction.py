@@ -12,7 +12,8 @@ momentum exactly:
 
 With cells only 1.1 diameters wide, the centre mapping jumps by a whole
 particle volume when a centre crosses a face; the divided mapping moves at
-most V_i / M across the face per sub-point, so eps varies smoothly.
+most V_i / M across the face per sub-point, so eps varies smoothly. The
+sub-point sets are registered in `tuyere.coupling.subpoints.MAPPINGS`.
 """
 
 from __future__ import annotations
@@ -22,36 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tuyere.coupling import _kernels
-
-
-def divided_points(n_shells: int = 3, per_shell: int = 10) -> np.ndarray:
-    """Unit-sphere sub-points of equal volume, shape (n_shells * per_shell, 3).
-
-    The ball is cut into ``n_shells`` shells of equal volume (radii (k/S)^(1/3));
-    each shell carries ``per_shell`` points on a Fibonacci spiral at the radius
-    that halves the shell's volume, the spirals turned from shell to shell.
-    The points' mean is the centre to within 1e-2 of the radius.
-    """
-    golden = np.pi * (3.0 - np.sqrt(5.0))
-    pts = []
-    for s in range(n_shells):
-        r_in, r_out = (s / n_shells) ** (1 / 3), ((s + 1) / n_shells) ** (1 / 3)
-        r = ((r_in**3 + r_out**3) / 2) ** (1 / 3)
-        k = np.arange(per_shell) + 0.5
-        cos_t = 1 - 2 * k / per_shell
-        sin_t = np.sqrt(1 - cos_t**2)
-        phi = golden * np.arange(per_shell) + s * 2 * np.pi / n_shells
-        pts.append(r * np.column_stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t]))
-    return np.concatenate(pts)
-
-
-def centre_points() -> np.ndarray:
-    """The paper's eq. 6: the whole sphere in the cell of its centre."""
-    return np.zeros((1, 3))
-
-
-#: registry of mappings (name -> unit sub-points)
-MAPPINGS = {"divided": divided_points, "centre": centre_points}
+from tuyere.coupling.subpoints import MAPPINGS
 
 
 @dataclass(frozen=True)

@@ -58,6 +58,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import LinearOperator, cg, gmres
 
+from tuyere.coupling.formulation import FORMULATIONS
 from tuyere.errors import CaseError, SimulationError
 from tuyere.gas import _kernels as K
 from tuyere.gas import linear
@@ -150,7 +151,7 @@ class GasSolver:
         self.void_rate = case.coupling.void_fraction_rate
         #: the pressure term -w ∂P/∂x_a: w = e_f in model A (the default), 1 in model B and the
         #: paper's eq. 5 as printed (`coupling.formulation`)
-        self.pressure_weighted = case.coupling.formulation == "A"
+        self.pressure_weighted = FORMULATIONS[case.coupling.formulation].gas_pressure_weighted
         self.case_step = g.step
         #: Courant number (interstitial velocity, Σ_a |u_a| dt/h_a per cell) of the
         #: largest step; its time error (first order, ~Courant/20 x 5 % on a void breathing
