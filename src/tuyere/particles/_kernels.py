@@ -365,14 +365,10 @@ def _cell_of(x, y, z, grid):
     return ix, iy, iz
 
 
-@njit(parallel=True, **_OPT)
-def _scan_pairs(ps, rs, cells, cstart, grid, fill, offsets, nbr, counts):
-    """Candidate pairs (a, b > a) within R_a + R_b + skin, sorted order.
-
-    fill=False: counts[a] = number of pairs of row a. fill=True: writes the
-    b's of row a into nbr[offsets[a]:offsets[a+1]].
-    """
-    n = ps.shape[0]
+@njit(**_OPT)
+def _scan_rows(ps, rs, cells, cstart, grid, lo, hi, out, counts):
+    """Candidate pairs (a, b > a) within R_a + R_b + skin of the rows a in [lo, hi), cell-sorted order:
+    counts[a] the row's count, the b's of the rows one after the other into out (as far as it holds)."""
     nx, ny, nz = grid.shape[0], grid.shape[1], grid.shape[2]
     skin, lz = grid.skin, grid.period
     if nz >= 3:
@@ -381,13 +377,14 @@ def _scan_pairs(ps, rs, cells, cstart, grid, fill, offsets, nbr, counts):
         zoff = np.array([0, 1])
     else:
         zoff = np.array([0])
-    for a in prange(n):
+    cap = out.shape[0]
+    k = 0
+    for a in range(lo, hi):
         c = cells[a]
         iz = c % nz
         iy = (c // nz) % ny
         ix = c // (nz * ny)
         xa, ya, za, ra = ps[a, 0], ps[a, 1], ps[a, 2], rs[a]
-        k = offsets[a] if fill else 0
         cnt = 0
         for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
             for jy in range(max(iy - 1, 0), min(iy + 2, ny)):
@@ -400,11 +397,27 @@ def _scan_pairs(ps, rs, cells, cstart, grid, fill, offsets, nbr, counts):
                         dz = _min_image(za - ps[b, 2], lz)
                         cut = ra + rs[b] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if fill:
-                                nbr[k + cnt] = b
+                            if k < cap:
+                                out[k] = b
+                            k += 1
                             cnt += 1
-        if not fill:
-            counts[a] = cnt
+        counts[a] = cnt
+
+
+@njit(parallel=True, **_OPT)
+def _scan_pairs(ps, rs, cells, cstart, grid, rows, out, counts):
+    """`_scan_rows` over the row ranges [rows[t], rows[t+1]) in parallel, range t into out[t]."""
+    for t in prange(rows.shape[0] - 1):
+        _scan_rows(ps, rs, cells, cstart, grid, rows[t], rows[t + 1], out[t], counts)
+
+
+@njit(parallel=True, **_OPT)
+def _gather_pairs(rows, out, offsets, nbr):
+    """The new list: range t's neighbours (out[t]) into nbr at its rows' offsets."""
+    for t in prange(rows.shape[0] - 1):
+        lo, m = offsets[rows[t]], offsets[rows[t + 1]] - offsets[rows[t]]
+        for k in range(m):
+            nbr[lo + k] = out[t, k]
 
 
 @njit(**_OPT)
@@ -442,43 +455,67 @@ def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
                 shear[k, 2] = 0.0
 
 
-@njit(**_OPT)
-def _permute2(arr, order, tmp):
-    n, m = arr.shape
-    for i in range(n):
-        for k in range(m):
-            tmp[i, k] = arr[order[i], k]
-    arr[:, :] = tmp
-
-
-@njit(**_OPT)
-def _permute1(arr, order):
-    tmp = arr.copy()
-    for i in range(arr.shape[0]):
-        arr[i] = tmp[order[i]]
+@njit(parallel=True, **_OPT)
+def _permute_rows(arr, order):
+    """arr[a] <- arr[order[a]] for an (N, M) array, through a copy (rows in parallel)."""
+    tmp = np.empty_like(arr)
+    for a in prange(arr.shape[0]):
+        for k in range(arr.shape[1]):
+            tmp[a, k] = arr[order[a], k]
+    for a in prange(arr.shape[0]):
+        for k in range(arr.shape[1]):
+            arr[a, k] = tmp[a, k]
 
 
 @njit(**_OPT)
 def _permute(p, order):
     """Every per-particle array into the new order: row a <- row order[a]."""
     n = order.shape[0]
-    tmp = np.empty((n, 3))
-    _permute2(p.position, order, tmp)
-    _permute2(p.velocity, order, tmp)
-    _permute2(p.angular_velocity, order, tmp)
-    _permute2(p.force, order, tmp)
-    _permute2(p.torque, order, tmp)
-    _permute2(p.external_force, order, tmp)
-    _permute1(p.radius, order)
-    _permute1(p.mass, order)
-    _permute1(p.inertia, order)
-    _permute1(p.ids, order)
-    wall_shear = p.wall_shear
-    ws = wall_shear.copy()
-    for a in range(n):
+    _permute_rows(p.position, order)
+    _permute_rows(p.velocity, order)
+    _permute_rows(p.angular_velocity, order)
+    _permute_rows(p.force, order)
+    _permute_rows(p.torque, order)
+    _permute_rows(p.external_force, order)
+    _permute_rows(p.radius.reshape(n, 1), order)
+    _permute_rows(p.mass.reshape(n, 1), order)
+    _permute_rows(p.inertia.reshape(n, 1), order)
+    _permute_rows(p.ids.reshape(n, 1), order)
+    _permute_rows(p.wall_shear.reshape(n, -1), order)
+
+
+@njit(parallel=True, **_OPT)
+def _cells(pos, grid, cell):
+    """cell[i] = the flat index (ix ny + iy) nz + iz of particle i's cell."""
+    shape = grid.shape
+    for i in prange(pos.shape[0]):
+        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], grid)
+        cell[i] = (ix * shape[1] + iy) * shape[2] + iz
+
+
+@njit(parallel=True, **_OPT)
+def _sorted_copies(pos, rad, cell, order, ps, rs, cs):
+    for a in prange(order.shape[0]):
+        i = order[a]
+        ps[a, 0], ps[a, 1], ps[a, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
+        rs[a] = rad[i]
+        cs[a] = cell[i]
+
+
+@njit(parallel=True, **_OPT)
+def _flag_walls(pos, rad, walls, lz, skin, wall_flags, wall_shear):
+    """Bit w of wall_flags[a]: wall w within skin of particle a; the springs of the other walls zeroed."""
+    for a in prange(pos.shape[0]):
+        flags = 0
         for w in range(wall_shear.shape[1]):
-            for k in range(3):
-                wall_shear[a, w, k] = ws[order[a], w, k]
+            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
+            if d - rad[a] < skin:
+                flags |= 1 << w
+            else:
+                wall_shear[a, w, 0] = 0.0
+                wall_shear[a, w, 1] = 0.0
+                wall_shear[a, w, 2] = 0.0
+        wall_flags[a] = flags
 
 
 @njit(**_OPT)
@@ -486,6 +523,10 @@ def rebuild(p, nl, walls, grid):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
     R_i + R_j + skin, carry the springs over, flag walls within skin.
+
+    The rows are scanned in C parallel ranges, each into its own buffer,
+    then put in place at their offsets (a prefix sum of the counts): the
+    list is the same whatever the ranges or the threads.
 
     Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
     capacity is too small; in that case only the z wrap has touched the state.
@@ -502,12 +543,11 @@ def rebuild(p, nl, walls, grid):
             if z >= z0 + lz:
                 z -= lz
             pos[i, 2] = z
+    # counting sort by cell
     shape = grid.shape
     ncell = shape[0] * shape[1] * shape[2]
     cell = np.empty(n, np.int64)
-    for i in range(n):
-        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], grid)
-        cell[i] = (ix * shape[1] + iy) * shape[2] + iz
+    _cells(pos, grid, cell)
     cstart = np.zeros(ncell + 1, np.int64)
     for i in range(n):
         cstart[cell[i] + 1] += 1
@@ -522,12 +562,12 @@ def rebuild(p, nl, walls, grid):
     ps = np.empty((n, 3))
     rs = np.empty(n)
     cs = np.empty(n, np.int64)
-    for a in range(n):
-        ps[a, 0], ps[a, 1], ps[a, 2] = pos[order[a], 0], pos[order[a], 1], pos[order[a], 2]
-        rs[a] = rad[order[a]]
-        cs[a] = cell[order[a]]
-    counts = np.zeros(n, np.int64)
-    _scan_pairs(ps, rs, cs, cstart, grid, False, offsets, nbr, counts)
+    _sorted_copies(pos, rad, cell, order, ps, rs, cs)
+    # the pairs, in row ranges
+    rows = particle_chunks(n, nl.span.shape[0])  # the C ranges of the force chunks' count
+    out = np.empty((rows.shape[0] - 1, nbr.shape[0]), np.int32)
+    counts = np.empty(n, np.int64)
+    _scan_pairs(ps, rs, cs, cstart, grid, rows, out, counts)
     total = 0
     for a in range(n):
         total += counts[a]
@@ -542,21 +582,10 @@ def rebuild(p, nl, walls, grid):
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    _scan_pairs(ps, rs, cs, cstart, grid, True, offsets, nbr, counts)
+    _gather_pairs(rows, out, offsets, nbr)
     _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
     # walls within reach until the next build
-    wall_shear, wall_flags = p.wall_shear, nl.wall_flags
-    for a in range(n):
-        flags = 0
-        for w in range(wall_shear.shape[1]):
-            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
-            if d - rad[a] < skin:
-                flags |= 1 << w
-            else:
-                wall_shear[a, w, 0] = 0.0
-                wall_shear[a, w, 1] = 0.0
-                wall_shear[a, w, 2] = 0.0
-        wall_flags[a] = flags
+    _flag_walls(pos, rad, walls, lz, skin, nl.wall_flags, p.wall_shear)
     p.reference_position[:, :] = pos
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
