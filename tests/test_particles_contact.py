@@ -152,3 +152,16 @@ def test_spring_is_rotated_into_the_contact_plane():
                                  friction=10.0, dt=1e-6)
     assert spring[1] == 0.0
     assert np.linalg.norm(spring) == pytest.approx(math.sqrt(2) * 1e-6)
+
+
+@pytest.mark.parametrize("tilt", [1e-3, 1e-6, 1e-10])
+def test_a_slightly_tilted_spring_keeps_its_length_to_round_off(tilt):
+    # the normal turns little in a step: x = (s.n)^2/|s|^2 ~ 1e-6, 1e-12 and 1e-20 here, the kernel's
+    # three branches (the root of the ratio of lengths, 1 + x/2, nothing below x = 1e-16)
+    s0 = 1e-6 * np.array([math.cos(tilt), math.sin(tilt), 0.3])
+    s0 /= np.linalg.norm(s0) / 1e-6
+    n = np.array([0.0, 1.0, 0.0])
+    _, _, spring = hertz_mindlin(1e-4, 0.0, [0, 0, 0], s0, n, reduced_radius=R, reduced_mass=MASS, modulus=1e7,
+                                 shear_modulus=4e6, restitution=0.5, friction=10.0, dt=1e-6)
+    assert abs(spring @ n) < 1e-30
+    assert np.linalg.norm(spring) == pytest.approx(1e-6, rel=4e-16)

@@ -156,15 +156,10 @@ class Reduced(NamedTuple):
     radius: float     # R* = R_i R_j / (R_i + R_j), m
     mass: float       # m* = m_i m_j / (m_i + m_j), kg
     spin_gain: float  # dt (l_j / I_j - l_i / I_i): change of omega_i - omega_j per unit n x Ft over a step
-    arm: float        # R_i / I_i + R_j / I_j (rolling guard)
+    guard: float      # 1 / (dt (R_i / I_i + R_j / I_j)): the rolling guard's largest M / |w|
 
 
 # ----------------------------------------------------------------- vectors (3-tuples)
-
-@njit(inline="always", **_OPT)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
 
 @njit(inline="always", **_OPT)
 def _cross(a, b):
@@ -187,21 +182,25 @@ def hertz_mindlin(dn, vn, vt, s, n, rstar, mstar, law, dt_inc):
     and the updated spring.
     """
     estar, gstar, damp, mu = law.modulus, law.shear_modulus, law.damping, law.friction
-    # keep the spring in the current tangent plane, with its length
-    # (branch-free: a new contact has s = 0 and stays 0)
+    # keep the spring in the current tangent plane, with its length: s <- (s - s_n n) / sqrt(1 - x),
+    # x = s_n^2 / |s|^2. (A new contact has s = 0 and stays 0.) The normal turns little in a step
+    # (x ~ 1e-30 in a settled bed), where 1/sqrt(1 - x) is 1 + x/2 to round-off (the next term is
+    # 3/8 x^2) and 1 itself below x = 1e-16: no root or division after n, on the longest chain.
     sx, sy, sz = s
     nx, ny, nz = n
     vtx, vty, vtz = vt
-    s_n = sx * nx + sy * ny + sz * nz
     old2 = sx * sx + sy * sy + sz * sz
+    inv_old2 = 1.0 / max(old2, 1e-300)  # from s alone: off the chain that waits for n
+    s_n = sx * nx + sy * ny + sz * nz
     sx -= s_n * nx
     sy -= s_n * ny
     sz -= s_n * nz
-    new2 = sx * sx + sy * sy + sz * sz
-    f = math.sqrt(old2 / max(new2, 1e-300))
-    sx *= f
-    sy *= f
-    sz *= f
+    x = s_n * s_n * inv_old2
+    if x > 1e-16:
+        f = 1.0 + 0.5 * x if x < 1e-8 else math.sqrt(old2 / max(sx * sx + sy * sy + sz * sz, 1e-300))
+        sx *= f
+        sy *= f
+        sz *= f
     sx += vtx * dt_inc
     sy += vty * dt_inc
     sz += vtz * dt_inc
@@ -221,30 +220,32 @@ def hertz_mindlin(dn, vn, vt, s, n, rstar, mstar, law, dt_inc):
         ftx *= f
         fty *= f
         ftz *= f
-        sx = -ftx / kt
-        sy = -fty / kt
-        sz = -ftz / kt
+        f = -1.0 / kt
+        sx = f * ftx
+        sy = f * fty
+        sz = f * ftz
     return fn, (ftx, fty, ftz), (sx, sy, sz)
 
 
 @njit(inline="always", **_OPT)
-def rolling_torque(w, fn_abs, mur, arm_over_inertia, dt):
+def rolling_torque(w, fn_abs, mur, guard):
     """EDEM type-A rolling resistance, guarded; see `contact.rolling_torque`.
 
     w (3-tuple) is the relative spin predicted at the end of the step from
-    this contact's own tangential torques. Returns M w_hat with
-    M = min(mu_r |Fn|, |w| / (dt sum R_k/I_k)); the torque on i is
+    this contact's own tangential torques, guard = 1 / (dt sum R_k/I_k).
+    Returns M w_hat with M = min(mu_r |Fn|, guard |w|); the torque on i is
     -R_i M w_hat, on j +R_j M w_hat.
     """
-    # (branch-free: M/|w| = min(mu_r |Fn| / |w|, 1 / (dt sum R_k/I_k)); 0 for w = 0)
+    # branch-free (about half the contacts of a settled bed are guarded): M/|w| = min(mu_r |Fn| / |w|,
+    # guard), 0 for w = 0; 1/|w| = sqrt(w^2) / w^2, the root and the division side by side
     wx, wy, wz = w
-    ww = math.sqrt(wx * wx + wy * wy + wz * wz)
-    m = min(mur * fn_abs / max(ww, 1e-300), 1.0 / (dt * arm_over_inertia))
+    w2 = max(wx * wx + wy * wy + wz * wz, 1e-300)
+    m = min(mur * fn_abs * (math.sqrt(w2) * (1.0 / w2)), guard)
     return m * wx, m * wy, m * wz
 
 
 @njit(inline="always", **_OPT)
-def contact(dn, n, dv, spin, w_rel, s, red, law, dt, dt_inc):
+def contact(dn, n, dv, spin, w_rel, s, red, law, dt_inc):
     """One contact of bodies i and j (overlap dn > 0, unit normal n from j to i).
 
     dv = v_i - v_j, spin = l_i omega_i + l_j omega_j with the levers l from
@@ -268,7 +269,7 @@ def contact(dn, n, dv, spin, w_rel, s, red, law, dt, dt_inc):
     c = _cross(n, ft)
     g = red.spin_gain
     r = rolling_torque((w_rel[0] + g * c[0], w_rel[1] + g * c[1], w_rel[2] + g * c[2]), abs(fn),
-                       law.rolling_friction, red.arm, dt)
+                       law.rolling_friction, red.guard)
     return f, c, r, s
 
 
@@ -623,6 +624,7 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
     inv_m, inv_i = work.inv_mass, work.inv_inertia
     offsets, nbr, shear, chunk, span = nl.offsets, nl.neighbours, nl.shear, nl.chunk, nl.span
     fbuf, tbuf = work.force_buffer, work.torque_buffer
+    idt = 1.0 / dt
     lo, hi, top = chunk[c], chunk[c + 1], span[c]
     for q in range(lo, top):
         for k in range(3):
@@ -635,8 +637,9 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
         ri0, imi, iii = rad[i], inv_m[i], inv_i[i]
         fxi = fyi = fzi = 0.0
         txi = tyi = tzi = 0.0
-        for k in range(offsets[i], offsets[i + 1]):
-            j = nbr[k]
+        # unsigned pair and neighbour indices: numba then skips the negative-index wraparound of each access
+        for k in range(np.uint64(offsets[i]), np.uint64(offsets[i + 1])):
+            j = np.uint64(nbr[k])
             dx = xi - pos[j, 0]
             dy = yi - pos[j, 1]
             dz = _min_image(zi - pos[j, 2], lz)
@@ -650,18 +653,18 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
                     shear[k, 2] = 0.0
                 continue
             r = math.sqrt(r2)
-            ir = 1.0 / r
+            ir = r * (1.0 / r2)  # the root and the division side by side
             n = (dx * ir, dy * ir, dz * ir)
             dn = rsum - r
             li = ri0 - 0.5 * dn
             lj = rj - 0.5 * dn
             wxj, wyj, wzj = omg[j, 0], omg[j, 1], omg[j, 2]
             imj, iij = inv_m[j], inv_i[j]
-            red = Reduced(ri0 * rj / rsum, 1.0 / (imi + imj), dt * (lj * iij - li * iii), ri0 * iii + rj * iij)
+            red = Reduced(ri0 * rj / rsum, 1.0 / (imi + imj), dt * (lj * iij - li * iii), idt / (ri0 * iii + rj * iij))
             f, cr, rr, s = contact(
                 dn, n, (vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2]),
                 (li * wxi + lj * wxj, li * wyi + lj * wyj, li * wzi + lj * wzj),
-                (wxi - wxj, wyi - wyj, wzi - wzj), _row(shear, k), red, law, dt, dt_inc)
+                (wxi - wxj, wyi - wyj, wzi - wzj), _row(shear, k), red, law, dt_inc)
             shear[k, 0], shear[k, 1], shear[k, 2] = s
             fxi += f[0]
             fyi += f[1]
@@ -695,10 +698,10 @@ def _on_wall(p, i, w, walls, lz, dt, dt_inc):
         return dn, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     li = R - 0.5 * dn
     inertia = p.inertia[i]
-    red = Reduced(R, p.mass[i], -dt * li / inertia, R / inertia)
+    red = Reduced(R, p.mass[i], -dt * li / inertia, inertia / (dt * R))
     wi = _row(omg, i)
     f, cr, rr, s = contact(dn, n, _row(vel, i), (li * wi[0], li * wi[1], li * wi[2]), wi,
-                           _row(p.wall_shear[i], w), red, _wall_law(walls, w), dt, dt_inc)
+                           _row(p.wall_shear[i], w), red, _wall_law(walls, w), dt_inc)
     t = (-li * cr[0] - R * rr[0], -li * cr[1] - R * rr[1], -li * cr[2] - R * rr[2])
     return dn, f, t, s
 

@@ -115,5 +115,5 @@ def rolling_torque(relative_angular_velocity, normal_force, *, rolling_friction,
     """
     w = np.asarray(relative_angular_velocity, float) + np.asarray(spin_change, float)
     m = _kernels.rolling_torque(tuple(map(float, w)), abs(float(normal_force)), float(rolling_friction),
-                                float(arm_over_inertia), float(dt))
+                                1.0 / (float(dt) * float(arm_over_inertia)))
     return -radius * np.array(m)
