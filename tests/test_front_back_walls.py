@@ -61,10 +61,17 @@ def test_the_walls_carry_the_weight_of_a_bed_at_rest():
     assert all(np.allclose(f, 0) for name, f in loads.items() if name != "floor")
     bed, info = settle(case, pack(case))
     assert info["settled"]
-    loads = DEMSystem.from_case(case, case.dem.settle_step).wall_forces(bed)
+    system = DEMSystem.from_case(case, case.dem.settle_step)
     weight = bed.mass.sum() * 9.81
-    # the residual kinetic energy (1e-6 J a sphere of 4 g: v ~ 2 cm/s) leaves the balance to well within 1 %
-    assert sum(f[1] for f in loads.values()) == pytest.approx(-weight, rel=0.01)
+    # the residual motion (1e-6 J a sphere) makes one snapshot's balance scatter by ~1.2 %; over 1000 steps
+    # (0.05 s, ~15 periods of a contact) the mean is within 0.3 % of the weight plus the bias of the damping
+    # taken with the full-step velocities (0.5 % here): 2 % is over 3 sigma
+    samples = []
+    for _ in range(1000):
+        samples.append(system.wall_forces(bed))
+        system.step(bed, 1)
+    loads = {name: np.mean([s[name] for s in samples], axis=0) for name in samples[0]}
+    assert sum(f[1] for f in loads.values()) == pytest.approx(-weight, rel=0.02)
     # the friction walls take a share of it (Janssen): 17 cm of bed in a 4.4 cm slot, mu_w = 0.56
     assert loads["front"][1] + loads["back"][1] < -0.05 * weight
 
