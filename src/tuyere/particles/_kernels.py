@@ -45,7 +45,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-_OPT = dict(cache=True, fastmath=False)
+#: IEEE float64 with one exception, 'contract': a product and the sum it enters may be one fused
+#: multiply-add (one rounding instead of two, half the latency on the pair loop's dependent chains).
+#: No reassociation, no approximate division or root: the results are the same at any thread count
+#: and on any machine with FMA (x86-64 since 2013) for a given numba/LLVM.
+_OPT = dict(cache=True, fastmath={"contract"})
 
 
 class Status(IntEnum):
