@@ -711,15 +711,14 @@ def _on_wall(p, i, w, walls, lz, dt, dt_inc):
 
 
 @njit(inline="always", **_OPT)
-def _kick_one(p, i, h):
-    """Half kick of particle i over h = dt/2: v += h (F + f_ext) / m, omega += h T / I."""
+def _kick_one(p, work, i, h):
+    """Kick of particle i over h: v += h (F + f_ext) / m, omega += h T / I (1/m, 1/I from `inverses`)."""
     vel, omg, force, torque, ext = p.velocity, p.angular_velocity, p.force, p.torque, p.external_force
-    im = 1.0 / p.mass[i]
+    im, ii = h * work.inv_mass[i], h * work.inv_inertia[i]
     for k in range(3):
-        vel[i, k] += h * (force[i, k] + ext[i, k]) * im
-    ii = 1.0 / p.inertia[i]
+        vel[i, k] += (force[i, k] + ext[i, k]) * im
     for k in range(3):
-        omg[i, k] += h * torque[i, k] * ii
+        omg[i, k] += torque[i, k] * ii
 
 
 @njit(inline="always", **_OPT)
@@ -784,9 +783,9 @@ def _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q):
         force[i, 0], force[i, 1], force[i, 2] = fx, fy, fz
         torque[i, 0], torque[i, 1], torque[i, 2] = tx, ty, tz
         if kicks >= 1:
-            _kick_one(p, i, 0.5 * dt)
-        if kicks == 2:
-            _kick_one(p, i, 0.5 * dt)
+            _kick_one(p, work, i, 0.5 * dt)
+        if kicks == 2:  # (two half kicks, not one whole: a run split into calls stays the same to the bit)
+            _kick_one(p, work, i, 0.5 * dt)
             d2 = _drift_one(p, i, dt)
             if d2 > dmax[q] or d2 != d2:
                 dmax[q] = d2
@@ -794,7 +793,7 @@ def _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q):
 
 @njit(**_OPT)
 def inverses(p, work):
-    """work.inv_mass, work.inv_inertia = 1/mass, 1/inertia: the pair loop multiplies instead of dividing."""
+    """work.inv_mass, work.inv_inertia = 1/mass, 1/inertia: the pair loop and the kicks multiply instead of dividing."""
     work.inv_mass[:] = 1.0 / p.mass
     work.inv_inertia[:] = 1.0 / p.inertia
 
@@ -841,7 +840,7 @@ def _kick_drift(p, work, dt):
 def _kick_drift_range(p, work, q, dt):
     m = 0.0
     for i in range(work.particle_chunk[q], work.particle_chunk[q + 1]):
-        _kick_one(p, i, 0.5 * dt)
+        _kick_one(p, work, i, 0.5 * dt)
         d2 = _drift_one(p, i, dt)
         if d2 > m or d2 != d2:
             m = d2
