@@ -416,15 +416,6 @@ def _scan_pairs(ps, rs, cells, cstart, grid, rows, out, counts):
         _scan_rows(ps, rs, cells, cstart, grid, rows[t], rows[t + 1], out[t], counts)
 
 
-@njit(parallel=True, **_OPT)
-def _gather_pairs(rows, out, offsets, nbr):
-    """The new list: range t's neighbours (out[t]) into nbr at its rows' offsets."""
-    for t in prange(rows.shape[0] - 1):
-        lo, m = offsets[rows[t]], offsets[rows[t + 1]] - offsets[rows[t]]
-        for k in range(m):
-            nbr[lo + k] = out[t, k]
-
-
 @njit(**_OPT)
 def _find(old_off, old_nbr, p, q):
     for k in range(old_off[p], old_off[p + 1]):
@@ -433,31 +424,46 @@ def _find(old_off, old_nbr, p, q):
     return -1
 
 
-@njit(parallel=True, **_OPT)
-def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
-    """Carry the tangential springs over to the new list: the pair (a, b) of
-    the new order was (order[a], order[b]) in the old one, stored in either
-    row; the spring of i relative to j flips sign with the order."""
-    n = order.shape[0]
-    for a in prange(n):
+@njit(**_OPT)
+def _fill_rows(lo, hi, found, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
+               wall_flags, wall_shear):
+    """Rows [lo, hi) of the new list (new order): their neighbours from the scan (found) at their offsets;
+    the springs carried over (the pair (a, b) was (order[a], order[b]) in the old list, stored in either
+    row; the spring of i relative to j flips sign with the order); the walls within skin flagged (the
+    springs of the others zeroed)."""
+    base = offsets[lo]
+    for k in range(base, offsets[hi]):
+        nbr[k] = found[k - base]
+    for a in range(lo, hi):
         p = order[a]
         for k in range(offsets[a], offsets[a + 1]):
             q = order[nbr[k]]
             m = _find(old_off, old_nbr, p, q)
-            if m >= 0:
-                shear[k, 0] = old_shear[m, 0]
-                shear[k, 1] = old_shear[m, 1]
-                shear[k, 2] = old_shear[m, 2]
-                continue
-            m = _find(old_off, old_nbr, q, p)
-            if m >= 0:
-                shear[k, 0] = -old_shear[m, 0]
-                shear[k, 1] = -old_shear[m, 1]
-                shear[k, 2] = -old_shear[m, 2]
+            sign = 1.0
+            if m < 0:
+                m = _find(old_off, old_nbr, q, p)
+                sign = -1.0
+            for d in range(3):
+                shear[k, d] = sign * old_shear[m, d] if m >= 0 else 0.0
+        flags = 0
+        for w in range(wall_shear.shape[1]):
+            g, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
+            if g - rad[a] < skin:
+                flags |= 1 << w
             else:
-                shear[k, 0] = 0.0
-                shear[k, 1] = 0.0
-                shear[k, 2] = 0.0
+                wall_shear[a, w, 0] = 0.0
+                wall_shear[a, w, 1] = 0.0
+                wall_shear[a, w, 2] = 0.0
+        wall_flags[a] = flags
+
+
+@njit(parallel=True, **_OPT)
+def _fill(rows, found, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
+          wall_flags, wall_shear):
+    """`_fill_rows` over the row ranges in parallel (range t's neighbours in found[t])."""
+    for t in prange(rows.shape[0] - 1):
+        _fill_rows(rows[t], rows[t + 1], found[t], order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos,
+                   rad, walls, lz, skin, wall_flags, wall_shear)
 
 
 @njit(parallel=True, **_OPT)
@@ -489,40 +495,6 @@ def _permute(p, order):
     _permute_rows(p.wall_shear.reshape(n, -1), order)
 
 
-@njit(parallel=True, **_OPT)
-def _cells(pos, grid, cell):
-    """cell[i] = the flat index (ix ny + iy) nz + iz of particle i's cell."""
-    shape = grid.shape
-    for i in prange(pos.shape[0]):
-        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], grid)
-        cell[i] = (ix * shape[1] + iy) * shape[2] + iz
-
-
-@njit(parallel=True, **_OPT)
-def _sorted_copies(pos, rad, cell, order, ps, rs, cs):
-    for a in prange(order.shape[0]):
-        i = order[a]
-        ps[a, 0], ps[a, 1], ps[a, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
-        rs[a] = rad[i]
-        cs[a] = cell[i]
-
-
-@njit(parallel=True, **_OPT)
-def _flag_walls(pos, rad, walls, lz, skin, wall_flags, wall_shear):
-    """Bit w of wall_flags[a]: wall w within skin of particle a; the springs of the other walls zeroed."""
-    for a in prange(pos.shape[0]):
-        flags = 0
-        for w in range(wall_shear.shape[1]):
-            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
-            if d - rad[a] < skin:
-                flags |= 1 << w
-            else:
-                wall_shear[a, w, 0] = 0.0
-                wall_shear[a, w, 1] = 0.0
-                wall_shear[a, w, 2] = 0.0
-        wall_flags[a] = flags
-
-
 @njit(**_OPT)
 def rebuild(p, nl, walls, grid):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
@@ -530,8 +502,9 @@ def rebuild(p, nl, walls, grid):
     R_i + R_j + skin, carry the springs over, flag walls within skin.
 
     The rows are scanned in C parallel ranges, each into its own buffer,
-    then put in place at their offsets (a prefix sum of the counts): the
-    list is the same whatever the ranges or the threads.
+    then put in place at their offsets (a prefix sum of the counts) with
+    their springs and wall flags, range by range in parallel: the list is
+    the same whatever the ranges or the threads.
 
     Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
     capacity is too small; in that case only the z wrap has touched the state.
@@ -552,7 +525,9 @@ def rebuild(p, nl, walls, grid):
     shape = grid.shape
     ncell = shape[0] * shape[1] * shape[2]
     cell = np.empty(n, np.int64)
-    _cells(pos, grid, cell)
+    for i in range(n):
+        ix, iy, iz = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], grid)
+        cell[i] = (ix * shape[1] + iy) * shape[2] + iz
     cstart = np.zeros(ncell + 1, np.int64)
     for i in range(n):
         cstart[cell[i] + 1] += 1
@@ -567,7 +542,11 @@ def rebuild(p, nl, walls, grid):
     ps = np.empty((n, 3))
     rs = np.empty(n)
     cs = np.empty(n, np.int64)
-    _sorted_copies(pos, rad, cell, order, ps, rs, cs)
+    for a in range(n):
+        i = order[a]
+        ps[a, 0], ps[a, 1], ps[a, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
+        rs[a] = rad[i]
+        cs[a] = cell[i]
     # the pairs, in row ranges
     rows = particle_chunks(n, nl.span.shape[0])  # the C ranges of the force chunks' count
     out = np.empty((rows.shape[0] - 1, nbr.shape[0]), np.int32)
@@ -587,10 +566,9 @@ def rebuild(p, nl, walls, grid):
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    _gather_pairs(rows, out, offsets, nbr)
-    _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
-    # walls within reach until the next build
-    _flag_walls(pos, rad, walls, lz, skin, nl.wall_flags, p.wall_shear)
+    # the new list in place, with the old springs, and the walls within reach until the next build
+    _fill(rows, out, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
+          nl.wall_flags, p.wall_shear)
     p.reference_position[:, :] = pos
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
