@@ -13,6 +13,7 @@ import pytest
 
 from tuyere.case import load_case
 from tuyere.coupling.drag import DRAG_LAWS
+from tuyere.coupling.formulation import FORMULATIONS as REGISTERED
 from tuyere.coupling.stepper import CoupledStepper
 from tuyere.gas import GasGrid
 
@@ -35,6 +36,10 @@ FORMULATIONS = {
     ("paper", True): (EPS, EPS * (2 - EPS)),
     ("paper", False): (EPS, EPS),
 }
+
+
+def test_the_table_covers_every_formulation():
+    assert {name for name, _ in FORMULATIONS} == set(REGISTERED)
 
 
 def formulation_overrides(formulation, pressure_force):
@@ -130,9 +135,9 @@ def test_each_formulation_gives_its_pressure_drop_and_particle_force(formulation
     last = {}
     dem_step = stepper.dem.step
 
-    def step(state, n, fluid=None):  # keep the fluid force of the last coupling step, in the state's order
-        last.update(y=state.position[:, 1].copy(), force=fluid.force[:, 1].copy())
-        dem_step(state, n, fluid=fluid)
+    def step(state, n, force=None):  # keep the fluid force of the last coupling step, in the state's order
+        last.update(y=state.position[:, 1].copy(), force=force[:, 1].copy())
+        dem_step(state, n, force=force)
 
     stepper.dem.step = step
     gas = run(stepper, particles, 0.06)
