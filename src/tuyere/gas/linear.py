@@ -15,6 +15,9 @@ Two tests of convergence, on the residual r = b - A x:
   which upwind advection, diffusion, the time term and implicit sinks give,
   the error then obeys |x_i - x*_i| <= rtol κ x_i with κ = max_j a_jj x_j / b_j
   (A⁻¹ D x <= κ x; docs/gas.md), whatever the field's range of values.
+
+The CSR products (`product`, `residual`, `row_sums`) serve the solver's glue
+and the pressure's V-cycle (`tuyere.gas.multigrid`) too.
 """
 
 from __future__ import annotations

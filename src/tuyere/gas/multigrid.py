@@ -162,10 +162,6 @@ class AMGConjugateGradient:
             for work in (self._x, self._b, self._r):
                 work.append(np.zeros(lv.A.shape[0]))
 
-    @property
-    def n_levels(self) -> int:
-        return len(self._A)
-
     def precondition(self, r):
         """z = one V-cycle from zero for A z = r (what PyAMG's ``aspreconditioner().matvec(r)`` gives)."""
         self._b[0][:] = r
