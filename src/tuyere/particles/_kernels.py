@@ -370,10 +370,14 @@ def _cell_of(x, y, z, grid):
     return ix, iy, iz
 
 
-@njit(**_OPT)
-def _scan_rows(ps, rs, cells, cstart, grid, lo, hi, out, counts):
-    """Candidate pairs (a, b > a) within R_a + R_b + skin of the rows a in [lo, hi), cell-sorted order:
-    counts[a] the row's count, the b's of the rows one after the other into out (as far as it holds)."""
+@njit(parallel=True, **_OPT)
+def _scan_pairs(ps, rs, cells, cstart, grid, fill, offsets, nbr, counts):
+    """Candidate pairs (a, b > a) within R_a + R_b + skin, sorted order.
+
+    fill=False: counts[a] = number of pairs of row a. fill=True: writes the
+    b's of row a into nbr[offsets[a]:offsets[a+1]].
+    """
+    n = ps.shape[0]
     nx, ny, nz = grid.shape[0], grid.shape[1], grid.shape[2]
     skin, lz = grid.skin, grid.period
     if nz >= 3:
@@ -382,14 +386,13 @@ def _scan_rows(ps, rs, cells, cstart, grid, lo, hi, out, counts):
         zoff = np.array([0, 1])
     else:
         zoff = np.array([0])
-    cap = out.shape[0]
-    k = 0
-    for a in range(lo, hi):
+    for a in prange(n):
         c = cells[a]
         iz = c % nz
         iy = (c // nz) % ny
         ix = c // (nz * ny)
         xa, ya, za, ra = ps[a, 0], ps[a, 1], ps[a, 2], rs[a]
+        k = offsets[a] if fill else 0
         cnt = 0
         for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
             for jy in range(max(iy - 1, 0), min(iy + 2, ny)):
@@ -402,18 +405,11 @@ def _scan_rows(ps, rs, cells, cstart, grid, lo, hi, out, counts):
                         dz = _min_image(za - ps[b, 2], lz)
                         cut = ra + rs[b] + skin
                         if dx * dx + dy * dy + dz * dz < cut * cut:
-                            if k < cap:
-                                out[k] = b
-                            k += 1
+                            if fill:
+                                nbr[k + cnt] = b
                             cnt += 1
-        counts[a] = cnt
-
-
-@njit(parallel=True, **_OPT)
-def _scan_pairs(ps, rs, cells, cstart, grid, rows, out, counts):
-    """`_scan_rows` over the row ranges [rows[t], rows[t+1]) in parallel, range t into out[t]."""
-    for t in prange(rows.shape[0] - 1):
-        _scan_rows(ps, rs, cells, cstart, grid, rows[t], rows[t + 1], out[t], counts)
+        if not fill:
+            counts[a] = cnt
 
 
 @njit(**_OPT)
@@ -424,75 +420,70 @@ def _find(old_off, old_nbr, p, q):
     return -1
 
 
-@njit(**_OPT)
-def _fill_rows(lo, hi, found, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
-               wall_flags, wall_shear):
-    """Rows [lo, hi) of the new list (new order): their neighbours from the scan (found) at their offsets;
-    the springs carried over (the pair (a, b) was (order[a], order[b]) in the old list, stored in either
-    row; the spring of i relative to j flips sign with the order); the walls within skin flagged (the
-    springs of the others zeroed)."""
-    base = offsets[lo]
-    for k in range(base, offsets[hi]):
-        nbr[k] = found[k - base]
-    for a in range(lo, hi):
+@njit(parallel=True, **_OPT)
+def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
+    """Carry the tangential springs over to the new list: the pair (a, b) of
+    the new order was (order[a], order[b]) in the old one, stored in either
+    row; the spring of i relative to j flips sign with the order."""
+    n = order.shape[0]
+    for a in prange(n):
         p = order[a]
         for k in range(offsets[a], offsets[a + 1]):
             q = order[nbr[k]]
             m = _find(old_off, old_nbr, p, q)
-            sign = 1.0
-            if m < 0:
-                m = _find(old_off, old_nbr, q, p)
-                sign = -1.0
-            for d in range(3):
-                shear[k, d] = sign * old_shear[m, d] if m >= 0 else 0.0
-        flags = 0
-        for w in range(wall_shear.shape[1]):
-            g, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
-            if g - rad[a] < skin:
-                flags |= 1 << w
+            if m >= 0:
+                shear[k, 0] = old_shear[m, 0]
+                shear[k, 1] = old_shear[m, 1]
+                shear[k, 2] = old_shear[m, 2]
+                continue
+            m = _find(old_off, old_nbr, q, p)
+            if m >= 0:
+                shear[k, 0] = -old_shear[m, 0]
+                shear[k, 1] = -old_shear[m, 1]
+                shear[k, 2] = -old_shear[m, 2]
             else:
-                wall_shear[a, w, 0] = 0.0
-                wall_shear[a, w, 1] = 0.0
-                wall_shear[a, w, 2] = 0.0
-        wall_flags[a] = flags
+                shear[k, 0] = 0.0
+                shear[k, 1] = 0.0
+                shear[k, 2] = 0.0
 
 
-@njit(parallel=True, **_OPT)
-def _fill(rows, found, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
-          wall_flags, wall_shear):
-    """`_fill_rows` over the row ranges in parallel (range t's neighbours in found[t])."""
-    for t in prange(rows.shape[0] - 1):
-        _fill_rows(rows[t], rows[t + 1], found[t], order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos,
-                   rad, walls, lz, skin, wall_flags, wall_shear)
+@njit(**_OPT)
+def _permute2(arr, order, tmp):
+    n, m = arr.shape
+    for i in range(n):
+        for k in range(m):
+            tmp[i, k] = arr[order[i], k]
+    arr[:, :] = tmp
 
 
-@njit(parallel=True, **_OPT)
-def _permute_rows(arr, order):
-    """arr[a] <- arr[order[a]] for an (N, M) array, through a copy (rows in parallel)."""
-    tmp = np.empty_like(arr)
-    for a in prange(arr.shape[0]):
-        for k in range(arr.shape[1]):
-            tmp[a, k] = arr[order[a], k]
-    for a in prange(arr.shape[0]):
-        for k in range(arr.shape[1]):
-            arr[a, k] = tmp[a, k]
+@njit(**_OPT)
+def _permute1(arr, order):
+    tmp = arr.copy()
+    for i in range(arr.shape[0]):
+        arr[i] = tmp[order[i]]
 
 
 @njit(**_OPT)
 def _permute(p, order):
     """Every per-particle array into the new order: row a <- row order[a]."""
     n = order.shape[0]
-    _permute_rows(p.position, order)
-    _permute_rows(p.velocity, order)
-    _permute_rows(p.angular_velocity, order)
-    _permute_rows(p.force, order)
-    _permute_rows(p.torque, order)
-    _permute_rows(p.external_force, order)
-    _permute_rows(p.radius.reshape(n, 1), order)
-    _permute_rows(p.mass.reshape(n, 1), order)
-    _permute_rows(p.inertia.reshape(n, 1), order)
-    _permute_rows(p.ids.reshape(n, 1), order)
-    _permute_rows(p.wall_shear.reshape(n, -1), order)
+    tmp = np.empty((n, 3))
+    _permute2(p.position, order, tmp)
+    _permute2(p.velocity, order, tmp)
+    _permute2(p.angular_velocity, order, tmp)
+    _permute2(p.force, order, tmp)
+    _permute2(p.torque, order, tmp)
+    _permute2(p.external_force, order, tmp)
+    _permute1(p.radius, order)
+    _permute1(p.mass, order)
+    _permute1(p.inertia, order)
+    _permute1(p.ids, order)
+    wall_shear = p.wall_shear
+    ws = wall_shear.copy()
+    for a in range(n):
+        for w in range(wall_shear.shape[1]):
+            for k in range(3):
+                wall_shear[a, w, k] = ws[order[a], w, k]
 
 
 @njit(**_OPT)
@@ -500,11 +491,6 @@ def rebuild(p, nl, walls, grid):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
     R_i + R_j + skin, carry the springs over, flag walls within skin.
-
-    The rows are scanned in C parallel ranges, each into its own buffer,
-    then put in place at their offsets (a prefix sum of the counts) with
-    their springs and wall flags, range by range in parallel: the list is
-    the same whatever the ranges or the threads.
 
     Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
     capacity is too small; in that case only the z wrap has touched the state.
@@ -521,7 +507,6 @@ def rebuild(p, nl, walls, grid):
             if z >= z0 + lz:
                 z -= lz
             pos[i, 2] = z
-    # counting sort by cell
     shape = grid.shape
     ncell = shape[0] * shape[1] * shape[2]
     cell = np.empty(n, np.int64)
@@ -543,15 +528,11 @@ def rebuild(p, nl, walls, grid):
     rs = np.empty(n)
     cs = np.empty(n, np.int64)
     for a in range(n):
-        i = order[a]
-        ps[a, 0], ps[a, 1], ps[a, 2] = pos[i, 0], pos[i, 1], pos[i, 2]
-        rs[a] = rad[i]
-        cs[a] = cell[i]
-    # the pairs, in row ranges
-    rows = particle_chunks(n, nl.span.shape[0])  # the C ranges of the force chunks' count
-    out = np.empty((rows.shape[0] - 1, nbr.shape[0]), np.int32)
-    counts = np.empty(n, np.int64)
-    _scan_pairs(ps, rs, cs, cstart, grid, rows, out, counts)
+        ps[a, 0], ps[a, 1], ps[a, 2] = pos[order[a], 0], pos[order[a], 1], pos[order[a], 2]
+        rs[a] = rad[order[a]]
+        cs[a] = cell[order[a]]
+    counts = np.zeros(n, np.int64)
+    _scan_pairs(ps, rs, cs, cstart, grid, False, offsets, nbr, counts)
     total = 0
     for a in range(n):
         total += counts[a]
@@ -566,9 +547,21 @@ def rebuild(p, nl, walls, grid):
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    # the new list in place, with the old springs, and the walls within reach until the next build
-    _fill(rows, out, order, offsets, nbr, shear, old_off, old_nbr, old_shear, pos, rad, walls, lz, skin,
-          nl.wall_flags, p.wall_shear)
+    _scan_pairs(ps, rs, cs, cstart, grid, True, offsets, nbr, counts)
+    _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
+    # walls within reach until the next build
+    wall_shear, wall_flags = p.wall_shear, nl.wall_flags
+    for a in range(n):
+        flags = 0
+        for w in range(wall_shear.shape[1]):
+            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
+            if d - rad[a] < skin:
+                flags |= 1 << w
+            else:
+                wall_shear[a, w, 0] = 0.0
+                wall_shear[a, w, 1] = 0.0
+                wall_shear[a, w, 2] = 0.0
+        wall_flags[a] = flags
     p.reference_position[:, :] = pos
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
