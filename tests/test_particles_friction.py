@@ -11,10 +11,10 @@ R, RHO, G, NU, GRAV = 0.01, 1000.0, 1.0e7, 0.21, 9.81
 MASS = 4 / 3 * math.pi * R**3 * RHO
 
 
-def _system(dt, walls, *, friction=0.5, rolling=0.0, skin=None, gravity=(0, -GRAV, 0)):
+def _system(dt, walls, *, friction=0.5, rolling=0.0, skin=None, gravity=(0, -GRAV, 0), spin="relative"):
     return DEMSystem.create(dt, lo=(-0.2, -0.2, -0.2), hi=(0.2, 0.2, 0.2), radius_max=R, shear_modulus=G,
                             poisson_ratio=NU, restitution=0.5, friction=friction, rolling_friction=rolling,
-                            walls=walls, skin=skin, gravity=gravity)
+                            walls=walls, skin=skin, gravity=gravity, rolling_spin=spin)
 
 
 def _rest_overlap(estar, rstar, load):
@@ -128,3 +128,42 @@ def test_pair_history_survives_list_rebuilds():
         s.step(st, 1000, force=lift(st))
     assert st.builds - b1 > 1000
     assert np.linalg.norm(rel(st) - r1) < 1e-9
+
+
+def _spinning_stack(spin, sense):
+    """Sphere A resting on sphere B (B held up by a force equal to both weights), the line of centres
+    vertical; both spin about it at 20 rad/s, B in the same sense (sense 1) or the opposite (-1).
+    Returns the spins about y, (t, w_A, w_B)."""
+    s = _system(1e-5, [], friction=0.5, rolling=0.3, spin=spin)
+    d = _rest_overlap(s.modulus, R / 2, MASS * GRAV)
+    w0 = 20.0
+    st = s.new_state([[0, 0, 0], [0, 2 * R - d, 0]], R, RHO, angular_velocity=[[0, sense * w0, 0], [0, w0, 0]])
+    lift = np.zeros((2, 3))
+    lift[:, 1] = np.where(st.ids == 0, 2 * MASS * GRAV, 0.0)
+    out = []
+    for _ in range(80):  # 0.04 s; own spin stops them at 0.027 s
+        s.step(st, 50, force=lift)
+        w = st.angular_velocity[np.argsort(st.ids), 1]
+        out.append((st.time, w[1], w[0]))
+    return np.array(out).T
+
+
+@pytest.mark.parametrize("sense", [1, -1])
+def test_own_spin_rolling_resistance_stops_each_sphere_and_relative_only_their_difference(sense):
+    # the contact point does not slip (spin along the normal), so only the rolling torque acts:
+    # own spin (EDEM's standard model): each sphere decelerates at mu_r |Fn| R / I = 2.5 mu_r g / R and stops;
+    # relative spin: a pair spinning together (w_A = w_B) feels nothing, counter-spinning ones (w_B = -w_A)
+    # the same torques as under own spin
+    a = 2.5 * 0.3 * GRAV / R
+    t, wa, wb = _spinning_stack("own", sense)
+    t_stop = 20.0 / a
+    run = (t > 0.002) & (t < t_stop - 0.002)
+    assert np.polyfit(t[run], wa[run], 1)[0] == pytest.approx(-a, rel=1e-2)
+    assert np.polyfit(t[run], sense * wb[run], 1)[0] == pytest.approx(-a, rel=1e-2)
+    rest = t > t_stop + 0.002
+    assert rest.sum() > 5 and np.all(np.abs(wa[rest]) < 1e-9) and np.all(np.abs(wb[rest]) < 1e-9)
+    t, wa_rel, wb_rel = _spinning_stack("relative", sense)
+    if sense == 1:
+        assert np.all(wa_rel == 20.0) and np.all(wb_rel == 20.0)
+    else:
+        assert wa_rel == pytest.approx(wa, abs=1e-9) and wb_rel == pytest.approx(wb, abs=1e-9)

@@ -107,13 +107,16 @@ class Walls(_Section):
 
 
 class Contact(_Section):
-    """Hertz-Mindlin no-slip with damping, Coulomb cap and EDEM type-A rolling friction."""
+    """Hertz-Mindlin no-slip with damping, Coulomb cap and constant-torque (type-A) rolling friction."""
 
     restitution: float = Field(0.1, gt=0, le=1, description="coefficient of restitution e")
     friction_particle: float = Field(0.63, ge=0, description="static friction particle-particle")
     friction_wall: float = Field(0.56, ge=0, description="static friction particle-wall")
     rolling_friction: float = Field(0.32, ge=0, description="rolling friction mu_r (lever arm: particle radius)")
     rolling_friction_wall: float | None = Field(None, ge=0, description="mu_r on walls; default rolling_friction")
+    rolling_spin: Literal["relative", "own"] = Field(
+        "relative", description="the spin a pair's rolling torque opposes: omega_i - omega_j (relative), or each "
+                                "sphere's own omega_i (own, EDEM's standard rolling friction)")
 
 
 class DEM(_Section):

@@ -1,5 +1,5 @@
 """The particle engine: soft-sphere DEM (Hertz-Mindlin no-slip with damping,
-Coulomb friction with contact history, EDEM type-A rolling resistance),
+Coulomb friction with contact history, constant-torque rolling resistance),
 plane and box walls, periodic z, velocity Verlet, linked cells with a
 cell-sorted half neighbour list; numba kernels in `_kernels`.
 

@@ -119,6 +119,7 @@ class ContactLaw(NamedTuple):
     damping: float          # 2 sqrt(5/6) |beta| (`contact.damping_factor`)
     friction: float         # mu_s
     rolling_friction: float  # mu_r
+    own_spin: bool          # resist each body's own spin omega_i (EDEM's standard model), not omega_i - omega_j
 
 
 class Walls(NamedTuple):
@@ -161,6 +162,10 @@ class Reduced(NamedTuple):
     mass: float       # m* = m_i m_j / (m_i + m_j), kg
     spin_gain: float  # dt (l_j / I_j - l_i / I_i): change of omega_i - omega_j per unit n x Ft over a step
     guard: float      # 1 / (dt (R_i / I_i + R_j / I_j)): the rolling guard's largest M / |w|
+    gain_i: float     # -dt l_i / I_i: change of omega_i per unit n x Ft (own-spin rolling only)
+    gain_j: float     # -dt l_j / I_j
+    guard_i: float    # I_i / (dt R_i): the own-spin guard of i
+    guard_j: float    # I_j / (dt R_j)
 
 
 # ----------------------------------------------------------------- vectors (3-tuples)
@@ -249,19 +254,20 @@ def rolling_torque(w, fn_abs, mur, guard):
 
 
 @njit(inline="always", **_OPT)
-def contact(dn, n, dv, spin, w_rel, s, red, law, dt_inc):
+def contact(dn, n, dv, spin, w_i, w_j, s, red, law, dt_inc):
     """One contact of bodies i and j (overlap dn > 0, unit normal n from j to i).
 
     dv = v_i - v_j, spin = l_i omega_i + l_j omega_j with the levers l from
-    the centres to the contact point, w_rel = omega_i - omega_j, s the
-    tangential spring, red the `Reduced` pair, law its `ContactLaw`. The
-    contact points move at v_c = dv - spin x n; `hertz_mindlin` gives the
-    force, `rolling_torque` the resistance to the spin predicted at the end
-    of the step, w_rel + spin_gain (n x Ft).
+    the centres to the contact point, w_i, w_j the spins, s the tangential
+    spring, red the `Reduced` pair, law its `ContactLaw`. The contact points
+    move at v_c = dv - spin x n; `hertz_mindlin` gives the force,
+    `rolling_torque` the resistance to the spin predicted at the end of the
+    step: the relative spin w_i - w_j + spin_gain (n x Ft), or with
+    ``law.own_spin`` each body's own, w_k + gain_k (n x Ft).
 
-    Returns (F, c, r, s): the force on i (on j -F), c = n x Ft (the torque of
-    Ft on i is -l_i c, on j -l_j c), r the rolling resistance (on i -R_i r,
-    on j +R_j r), the new spring.
+    Returns (F, c, r_i, r_j, s): the force on i (on j -F), c = n x Ft (the
+    torque of Ft on i is -l_i c, on j -l_j c), the rolling resistances (on i
+    -R_i r_i, on j +R_j r_j; r_j = r_i on the relative spin), the new spring.
     """
     nx, ny, nz = n
     cx, cy, cz = _cross(spin, n)
@@ -271,10 +277,16 @@ def contact(dn, n, dv, spin, w_rel, s, red, law, dt_inc):
     fn, ft, s = hertz_mindlin(dn, vn, vt, s, n, red.radius, red.mass, law, dt_inc)
     f = (fn * nx + ft[0], fn * ny + ft[1], fn * nz + ft[2])
     c = _cross(n, ft)
+    mur, afn = law.rolling_friction, abs(fn)
+    if law.own_spin:
+        a, b = red.gain_i, red.gain_j
+        ri = rolling_torque((w_i[0] + a * c[0], w_i[1] + a * c[1], w_i[2] + a * c[2]), afn, mur, red.guard_i)
+        rj = rolling_torque((w_j[0] + b * c[0], w_j[1] + b * c[1], w_j[2] + b * c[2]), afn, mur, red.guard_j)
+        return f, c, ri, (-rj[0], -rj[1], -rj[2]), s
     g = red.spin_gain
-    r = rolling_torque((w_rel[0] + g * c[0], w_rel[1] + g * c[1], w_rel[2] + g * c[2]), abs(fn),
-                       law.rolling_friction, red.guard)
-    return f, c, r, s
+    ri = rolling_torque((w_i[0] - w_j[0] + g * c[0], w_i[1] - w_j[1] + g * c[1], w_i[2] - w_j[2] + g * c[2]),
+                        afn, mur, red.guard)
+    return f, c, ri, ri, s
 
 
 # ----------------------------------------------------------------- helpers
@@ -338,7 +350,7 @@ def _wall_gap(walls, w, x, y, z, lz):
 def _wall_law(walls, w):
     """The `ContactLaw` of a particle on wall w."""
     return ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, walls.friction[w],
-                      walls.rolling_friction[w])
+                      walls.rolling_friction[w], False)
 
 
 @njit(**_OPT)
@@ -635,11 +647,12 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
             lj = rj - 0.5 * dn
             wxj, wyj, wzj = omg[j, 0], omg[j, 1], omg[j, 2]
             imj, iij = inv_m[j], inv_i[j]
-            red = Reduced(ri0 * rj / rsum, 1.0 / (imi + imj), dt * (lj * iij - li * iii), idt / (ri0 * iii + rj * iij))
-            f, cr, rr, s = contact(
+            red = Reduced(ri0 * rj / rsum, 1.0 / (imi + imj), dt * (lj * iij - li * iii), idt / (ri0 * iii + rj * iij),
+                          -dt * li * iii, -dt * lj * iij, idt / (ri0 * iii), idt / (rj * iij))
+            f, cr, rr, rrj, s = contact(
                 dn, n, (vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2]),
                 (li * wxi + lj * wxj, li * wyi + lj * wyj, li * wzi + lj * wzj),
-                (wxi - wxj, wyi - wyj, wzi - wzj), _row(shear, k), red, law, dt_inc)
+                (wxi, wyi, wzi), (wxj, wyj, wzj), _row(shear, k), red, law, dt_inc)
             shear[k, 0], shear[k, 1], shear[k, 2] = s
             fxi += f[0]
             fyi += f[1]
@@ -650,9 +663,9 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
             fbuf[c, j, 0] -= f[0]
             fbuf[c, j, 1] -= f[1]
             fbuf[c, j, 2] -= f[2]
-            tbuf[c, j, 0] += -lj * cr[0] + rj * rr[0]
-            tbuf[c, j, 1] += -lj * cr[1] + rj * rr[1]
-            tbuf[c, j, 2] += -lj * cr[2] + rj * rr[2]
+            tbuf[c, j, 0] += -lj * cr[0] + rj * rrj[0]
+            tbuf[c, j, 1] += -lj * cr[1] + rj * rrj[1]
+            tbuf[c, j, 2] += -lj * cr[2] + rj * rrj[2]
         fbuf[c, i, 0] += fxi
         fbuf[c, i, 1] += fyi
         fbuf[c, i, 2] += fzi
@@ -673,10 +686,10 @@ def _on_wall(p, i, w, walls, lz, dt, dt_inc):
         return dn, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
     li = R - 0.5 * dn
     inertia = p.inertia[i]
-    red = Reduced(R, p.mass[i], -dt * li / inertia, inertia / (dt * R))
+    red = Reduced(R, p.mass[i], -dt * li / inertia, inertia / (dt * R), 0.0, 0.0, 0.0, 0.0)
     wi = _row(omg, i)
-    f, cr, rr, s = contact(dn, n, _row(vel, i), (li * wi[0], li * wi[1], li * wi[2]), wi,
-                           _row(p.wall_shear[i], w), red, _wall_law(walls, w), dt_inc)
+    f, cr, rr, _, s = contact(dn, n, _row(vel, i), (li * wi[0], li * wi[1], li * wi[2]), wi, (0.0, 0.0, 0.0),
+                              _row(p.wall_shear[i], w), red, _wall_law(walls, w), dt_inc)
     t = (-li * cr[0] - R * rr[0], -li * cr[1] - R * rr[1], -li * cr[2] - R * rr[2])
     return dn, f, t, s
 

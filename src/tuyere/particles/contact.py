@@ -1,5 +1,5 @@
-"""The contact law: Hertz-Mindlin no-slip with damping and EDEM type-A
-rolling resistance (docs/design.md §3, the paper's Table A1).
+"""The contact law: Hertz-Mindlin no-slip with damping and a constant-torque
+(type-A) rolling resistance (docs/design.md §3, the paper's Table A1).
 
 The pair loop calls the compiled forms in `_kernels`; the functions here are
 their typed, documented wrappers (and the material combinations).
@@ -88,7 +88,7 @@ def hertz_mindlin(overlap, normal_velocity, tangential_velocity, spring, normal,
     vt = np.asarray(tangential_velocity, float)
     s = np.asarray(spring, float)
     n = np.asarray(normal, float)
-    law = _kernels.ContactLaw(float(modulus), float(shear_modulus), damping_factor(restitution), float(friction), 0.0)
+    law = _kernels.ContactLaw(float(modulus), float(shear_modulus), damping_factor(restitution), float(friction), 0.0, False)
     fn, ft, spring = _kernels.hertz_mindlin(float(overlap), float(normal_velocity), tuple(map(float, vt)),
                                             tuple(map(float, s)), tuple(map(float, n)), float(reduced_radius),
                                             float(reduced_mass), law, float(dt))
@@ -97,7 +97,7 @@ def hertz_mindlin(overlap, normal_velocity, tangential_velocity, spring, normal,
 
 def rolling_torque(relative_angular_velocity, normal_force, *, rolling_friction, radius, arm_over_inertia, dt,
                    spin_change=(0.0, 0.0, 0.0)):
-    """Rolling-resistance torque on particle i (EDEM type A), N m.
+    """Rolling-resistance torque on particle i on the relative spin (type A), N m.
 
     tau_i = -mu_r |Fn| R_i w_hat (lever arm the particle's own radius; j gets
     +mu_r |Fn| R_j w_hat), w the relative spin omega_i - omega_j predicted at

@@ -1,8 +1,8 @@
 """The DEM system: materials, walls, the cell grid, and the stepper.
 
 Contacts (`tuyere.particles.contact`): Hertz-Mindlin no-slip with damping, a
-Coulomb-capped tangential spring with history, EDEM type-A rolling
-resistance; walls (planes and axis-aligned boxes, closest point) use the same
+Coulomb-capped tangential spring with history, a constant-torque (type-A)
+rolling resistance on the relative spin or on each sphere's own; walls (planes and axis-aligned boxes, closest point) use the same
 law with R_wall = m_wall = inf and the wall material. Gravity, periodic z.
 
 Time integration: velocity Verlet with rotation (kick-drift-kick)::
@@ -104,13 +104,14 @@ class DEMSystem:
     friction: float
     rolling_friction: float
     walls: tuple[Wall, ...]
+    rolling_spin: str = "relative"
     gravity: tuple[float, float, float] = GRAVITY
     _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def create(cls, dt, *, lo, hi, radius_max, shear_modulus, poisson_ratio, restitution, friction,
                rolling_friction=0.0, walls=(), wall_shear_modulus=None, wall_poisson_ratio=None, skin=None,
-               gravity=GRAVITY) -> DEMSystem:
+               gravity=GRAVITY, rolling_spin="relative") -> DEMSystem:
         """A system of one particle material.
 
         Parameters
@@ -131,7 +132,13 @@ class DEMSystem:
         skin : float, optional
             Neighbour-list skin, m (default 0.1 R_max).
         gravity : sequence of 3 floats, m/s^2
+        rolling_spin : {"relative", "own"}
+            The spin a pair's rolling resistance opposes: omega_i - omega_j,
+            or each sphere's own omega_i (EDEM's standard model); the same
+            on a wall.
         """
+        if rolling_spin not in ("relative", "own"):
+            raise ValueError(f"rolling_spin: 'relative' or 'own' expected, got {rolling_spin!r}")
         wg = shear_modulus if wall_shear_modulus is None else wall_shear_modulus
         wn = poisson_ratio if wall_poisson_ratio is None else wall_poisson_ratio
         e_p, e_w = young_modulus(shear_modulus, poisson_ratio), young_modulus(wg, wn)
@@ -150,7 +157,7 @@ class DEMSystem:
             wall_modulus=effective_modulus(e_p, poisson_ratio, e_w, wn),
             wall_shear_modulus=effective_shear_modulus(e_p, poisson_ratio, e_w, wn),
             restitution=float(restitution), friction=float(friction), rolling_friction=float(rolling_friction),
-            walls=tuple(walls), gravity=tuple(map(float, gravity)),
+            walls=tuple(walls), rolling_spin=rolling_spin, gravity=tuple(map(float, gravity)),
         )
 
     @classmethod
@@ -173,7 +180,7 @@ class DEMSystem:
             shear_modulus=p.shear_modulus, poisson_ratio=p.poisson_ratio, restitution=c.restitution,
             friction=c.friction_particle, rolling_friction=c.rolling_friction, walls=slot_walls(case),
             wall_shear_modulus=case.walls.shear_modulus, wall_poisson_ratio=case.walls.poisson_ratio,
-            skin=case.dem.skin,
+            skin=case.dem.skin, rolling_spin=c.rolling_spin,
         )
 
     # ------------------------------------------------------------ the kernels' arguments
@@ -195,7 +202,7 @@ class DEMSystem:
                 rolling_friction=np.array([x.rolling_friction for x in w], float),
                 modulus=float(self.wall_modulus), shear_modulus=float(self.wall_shear_modulus), damping=damping)
             pair = _kernels.ContactLaw(float(self.modulus), float(self.shear_modulus), damping, float(self.friction),
-                                       float(self.rolling_friction))
+                                       float(self.rolling_friction), self.rolling_spin == "own")
             grid = _kernels.Grid(origin=lo, spacing=ext / shape, shape=shape, period=float(ext[2]),
                                  skin=float(self.skin))
             self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt))
