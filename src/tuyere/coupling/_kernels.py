@@ -34,6 +34,25 @@ def subpoint_index(position, radius, unit_points, origin, spacing, shape, shift,
     return out
 
 
+@njit(cache=True, parallel=True)
+def face_weights(index, solved):
+    """Weights of the sub-points on the faces the gas solves: 1/count of a sphere's solved
+    sub-points on each, 0 on the others (all 0 when none is solved); index (N, M), solved (n_faces,)."""
+    n, m = index.shape
+    out = np.zeros((n, m))
+    for i in prange(n):  # a particle writes only its own row
+        count = 0
+        for k in range(m):
+            if solved[index[i, k]]:
+                count += 1
+        if count > 0:
+            w = 1.0 / count
+            for k in range(m):
+                if solved[index[i, k]]:
+                    out[i, k] = w
+    return out
+
+
 @njit(cache=True)
 def deposit(index, weight, values, n_nodes):
     """out[index[i, k]] += weight[i, k] * values[i]; values (N, C), out (n_nodes, C).

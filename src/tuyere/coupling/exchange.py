@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tuyere.coupling import _kernels
 from tuyere.coupling.subpoints import MAPPINGS
 from tuyere.coupling.void_fraction import GridMap, subpoint_index
 
@@ -37,11 +38,9 @@ def face_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "
         shift = np.zeros(3)
         shift[a] = 0.5
         index = subpoint_index(position, radius, pts, grid.origin, grid.spacing, shape, shift, periodic)
-        solved = np.isin(grid.face_status(a).ravel(), SOLVED_STATUSES)[index]
-        count = solved.sum(axis=1, keepdims=True)
         # a sphere with every sub-point on fixed faces gets all-zero weights: it neither
         # feels nor moves the gas along that axis (both sides agree, so momentum still balances)
-        weight = np.where(solved, 1.0 / np.maximum(count, 1), 0.0)
+        weight = _kernels.face_weights(index, np.isin(grid.face_status(a).ravel(), SOLVED_STATUSES))
         maps.append(GridMap(index, weight, shape))
     return tuple(maps)
 
@@ -66,9 +65,10 @@ def gas_velocity_at_particles(maps: tuple[GridMap, ...], u_faces) -> np.ndarray:
 def face_sink(maps: tuple[GridMap, ...], drag_coefficient: np.ndarray, velocity: np.ndarray,
               cell_volume: float) -> FaceSink:
     """The sink the particles (coefficients K_i kg/s, velocities v_i m/s) put on the gas faces."""
-    coef = tuple(maps[a].distribute(drag_coefficient) / cell_volume for a in range(3))
-    src = tuple(maps[a].distribute(drag_coefficient * velocity[:, a]) / cell_volume for a in range(3))
-    return FaceSink(coef, src)
+    both = [maps[a].distribute(np.column_stack([drag_coefficient, drag_coefficient * velocity[:, a]])) / cell_volume
+            for a in range(3)]  # one pass over each map's sub-points for K_i and K_i v_i
+    return FaceSink(tuple(np.ascontiguousarray(x[..., 0]) for x in both),
+                    tuple(np.ascontiguousarray(x[..., 1]) for x in both))
 
 
 def face_pressure_gradient(grid, p: np.ndarray) -> tuple:
