@@ -81,13 +81,13 @@ def gas_forces(run, case, t0, t1, column_x, bands):
     return out, up, x, y
 
 
-def main(argv):
-    as_json = "--json" in argv
-    args = [a for a in argv if a != "--json"]
-    run = RunDir(Path(args[0]))
+def diagnose(run_path: Path, t0: float | None = None, t1: float | None = None) -> dict:
+    """The diagnostics of the run at ``run_path`` over [t0, t1] s (default its morphology window)."""
+    run = RunDir(Path(run_path))
     case = load_case(run.case_file, force=True)
     summary = run.summary()
-    t0, t1 = (float(args[1]), float(args[2])) if len(args) >= 3 else tuple(case.morphology.window)
+    if t0 is None:
+        t0, t1 = tuple(case.morphology.window)
     depth, height = summary.get("void_depth_mm_p50", 0.0), summary.get("void_height_mm_p50", 0.0)
     rep = {"run": str(run), "window_s": [t0, t1], "void_p50_mm": [depth, height],
            "best_level": summary.get("best_level"),
@@ -114,6 +114,14 @@ def main(argv):
         row = int(np.searchsorted(y, case.tuyere.axis_height + max(1e-3 * height, 0.05)))
         total = up[:, row].sum()
         rep["gas_up_the_void_column"] = round(float(up[x < column_x, row].sum() / total), 3) if total > 0 else None
+    return rep
+
+
+def main(argv):
+    as_json = "--json" in argv
+    args = [a for a in argv if a != "--json"]
+    window = (float(args[1]), float(args[2])) if len(args) >= 3 else ()
+    rep = diagnose(Path(args[0]), *window)
     print(json.dumps(rep) if as_json else json.dumps(rep, indent=1))
 
 
