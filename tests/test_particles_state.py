@@ -288,3 +288,17 @@ def test_a_state_file_of_format_1_still_loads(small_bed, tmp_path):
         f["fluid_impulse"][0, 0] = 1.0  # still in the checksum
     with pytest.raises(CaseError, match="damaged"):
         load_state(tmp_path / "s.h5")
+
+
+def test_the_kernels_tuples_hold_no_bool():
+    # numba 0.68 compiles the prange loops of a kernel that receives a named tuple with a bool field
+    # without running them in parallel (measured: the pair loop as slow on 2 threads as on 1, with no
+    # warning); flags in these tuples are floats or ints
+    import typing
+
+    from tuyere.particles import _kernels
+
+    for tup in (_kernels.ContactLaw, _kernels.Walls, _kernels.Grid, _kernels.System, _kernels.Reduced,
+                _kernels.Particles, _kernels.NeighbourList, _kernels.Workspace):
+        hints = typing.get_type_hints(tup)
+        assert bool not in hints.values(), f"{tup.__name__} has a bool field"

@@ -119,7 +119,8 @@ class ContactLaw(NamedTuple):
     damping: float          # 2 sqrt(5/6) |beta| (`contact.damping_factor`)
     friction: float         # mu_s
     rolling_friction: float  # mu_r
-    own_spin: bool          # resist each body's own spin omega_i (EDEM's standard model), not omega_i - omega_j
+    own_spin: float         # 1.0: resist each body's own spin omega_i (EDEM's standard model), 0.0: omega_i - omega_j
+    # (a float, not a bool: with a bool field in the tuple numba 0.68 runs the prange loops serially, 2x slower on 2 threads)
 
 
 class Walls(NamedTuple):
@@ -278,7 +279,7 @@ def contact(dn, n, dv, spin, w_i, w_j, s, red, law, dt_inc):
     f = (fn * nx + ft[0], fn * ny + ft[1], fn * nz + ft[2])
     c = _cross(n, ft)
     mur, afn = law.rolling_friction, abs(fn)
-    if law.own_spin:
+    if law.own_spin != 0.0:
         a, b = red.gain_i, red.gain_j
         ri = rolling_torque((w_i[0] + a * c[0], w_i[1] + a * c[1], w_i[2] + a * c[2]), afn, mur, red.guard_i)
         rj = rolling_torque((w_j[0] + b * c[0], w_j[1] + b * c[1], w_j[2] + b * c[2]), afn, mur, red.guard_j)
@@ -350,7 +351,7 @@ def _wall_gap(walls, w, x, y, z, lz):
 def _wall_law(walls, w):
     """The `ContactLaw` of a particle on wall w."""
     return ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, walls.friction[w],
-                      walls.rolling_friction[w], False)
+                      walls.rolling_friction[w], 0.0)
 
 
 @njit(**_OPT)

@@ -202,7 +202,7 @@ class DEMSystem:
                 rolling_friction=np.array([x.rolling_friction for x in w], float),
                 modulus=float(self.wall_modulus), shear_modulus=float(self.wall_shear_modulus), damping=damping)
             pair = _kernels.ContactLaw(float(self.modulus), float(self.shear_modulus), damping, float(self.friction),
-                                       float(self.rolling_friction), self.rolling_spin == "own")
+                                       float(self.rolling_friction), 1.0 if self.rolling_spin == "own" else 0.0)
             grid = _kernels.Grid(origin=lo, spacing=ext / shape, shape=shape, period=float(ext[2]),
                                  skin=float(self.skin))
             self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt))
