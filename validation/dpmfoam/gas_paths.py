@@ -70,14 +70,10 @@ def _split(x, z, h_xz_area, flux, plane_rows, width, thickness, wall_layer):
     return total, wall / total, tip / total
 
 
-def tuyere_paths(run: Path, t0: float, t1: float, plane: float) -> dict:
-    from tuyere.case import load_case
+def tuyere_paths(run: Path, t0: float, t1: float, plane: float, d) -> dict:
+    """The split in the tuyere run at ``run``; ``d`` its case's `domain`."""
     from tuyere.gas.io import gas_fields_between
-    from tuyere.io.rundir import RunDir
 
-    rd = RunDir(run)
-    case = load_case(rd.case_file, force=True)
-    d = case.domain
     out = []
     for _, f, h in gas_fields_between(run, t0, t1):
         nx, ny, nz = f["eps"].shape
@@ -119,11 +115,11 @@ def main(argv=None) -> None:
     ap.add_argument("--plane", type=float, default=100.0, help="height of the plane, mm")
     a = ap.parse_args(argv)
     t0, t1 = map(float, a.window.split(":"))
-    tu = tuyere_paths(a.tuyere, t0, t1, a.plane * 1e-3)
     from tuyere.case import load_case
     from tuyere.io.rundir import RunDir
 
     d = load_case(RunDir(a.tuyere).case_file, force=True).domain
+    tu = tuyere_paths(a.tuyere, t0, t1, a.plane * 1e-3, d)
     dp = dpmfoam_paths(a.dpmfoam, t0, t1, a.plane * 1e-3, d.length, d.thickness)
     for r in (tu, dp):
         print(json.dumps({"plane_mm": a.plane, "window_s": [t0, t1], **r}))
