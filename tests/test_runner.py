@@ -137,6 +137,19 @@ def test_blast_from_a_given_bed_with_other_contact(tmp_path, monkeypatch, capsys
     assert len(kept) == 1 and kept[0].read_bytes() == (bed / "settled.h5").read_bytes()
 
 
+def test_a_zero_blast_from_a_still_bed_steps_the_gas_once_a_frame(tmp_path, monkeypatch):
+    """Gas at rest has no Courant limit (an infinite stable step): the gas then steps once a frame, and a
+    still bed under a 0 m/s blast keeps a pressure drop far below its weight per area (~2 kPa on tiny)."""
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "run"
+    main(["run", "tiny", "--out", str(out), "--quiet", *SMALL, "--set", "blast.velocity=0",
+          "--set", "time.end=0.04", "--set", "morphology.window=[0, 0.04]"])
+    s = json.loads((out / "summary.json").read_text())
+    assert s["stage"] == "done" and s["simulated_s"] == pytest.approx(0.04)
+    assert s["coupling_steps"] >= s["frames"] - 1
+    assert max(abs(dp) for _, dp in s["bed_pressure_drop_pa"]) < 50.0
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--bed", "missing.h5"], "--bed missing.h5: no such file"),
     (["--bed", __file__], "not a readable particle state"),

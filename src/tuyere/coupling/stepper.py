@@ -97,13 +97,15 @@ class CoupledStepper:
         return self.gas.initial_state(self.void_fraction(particles))
 
     def interval(self, gas_state) -> int:
-        """DEM steps per gas step: coupling.interval, gas.step in DEM steps, or as many as the stable step allows.
+        """DEM steps per gas step: coupling.interval, gas.step in DEM steps, or as many as the stable step allows,
+        at most a frame (``time.frame_interval``: gas at rest, as a 0 m/s blast from a still bed, has no
+        Courant limit).
 
         A ``gas.step`` above the stable step raises `CaseError` (`GasSolver.time_step`).
         """
         if self.case.coupling.interval:
             return self.case.coupling.interval
-        dt = self.gas.time_step(gas_state)
+        dt = min(self.gas.time_step(gas_state), self.case.time.frame_interval)
         return self.gas_step_interval or max(1, math.floor(dt / self.dem.dt))
 
     def advance(self, particles, gas_state, n_steps: int | None = None):
