@@ -41,8 +41,7 @@ def main(argv: list[str]) -> None:
     case = load_case(case_spec)
     state = load_state(src)
     keep = carve(case, state, depth, height, below)
-    density = float(state.mass[0] / (4.0 / 3.0 * np.pi * state.radius[0] ** 3))
-    carved = ParticleState.create(state.position[keep], state.radius[keep], density,
+    carved = ParticleState.create(state.position[keep], state.radius[keep], case.particles.density,
                                   n_walls=state.wall_shear.shape[1])
     save_state(dst, carved)
     print(f"{dst}: {int(keep.sum())} spheres kept, {int((~keep).sum())} removed "
