@@ -11,8 +11,8 @@ number of spheres kept; run the carved bed with `--set particles.count=N`:
     tuyere run cold-model --bed BED_OUT.h5 --set particles.count=N ...
 
 With gas, the run says whether the blast holds the measured void open (the decreasing branch of a
-hysteresis loop taken to its end); with a negligible blast (`blast.velocity=1`), whether the bed
-arches over it on its own.
+hysteresis loop taken to its end); with no blast (`blast.velocity=0`), whether the bed arches over
+it on its own.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
-"""How a void cut out of the bed (`carve_void.py`) evolves: its open area and lowest point, frame by frame.
+"""How a void cut out of the bed (`carve_void.py`) evolves: its open area, height and mouth, frame by frame.
 
 Usage: python validation/cold-model/cavity_history.py RUN_DIR [RUN_DIR ...] [--every K]
 
 For each particle snapshot (every K-th, default 5): the solid fraction in 7 mm x-y bins (two beads)
-over the whole thickness, 0-150 mm beyond the tuyere's tip and 0-300 mm up; the open bins are those
+over the whole thickness (`solid_fraction_map.snapshot_solid_fraction`), 0-150 mm beyond the tuyere's tip and 0-300 mm up; the open bins are those
 below 0.2 (the packed bed reads ~0.56). Printed: the open area (mm^2), the mean height of the open
 bins above the tuyere's axis (mm), and the open area within 20 mm of the axis in height (the mouth,
 mm^2). A void held at the mouth keeps its mouth area; a rising bubble loses it while its mean height
@@ -21,6 +21,9 @@ from tuyere.case import load_case
 from tuyere.io.rundir import RunDir
 from tuyere.io.snapshots import list_snapshots, read_particle_snapshot
 
+sys.path.insert(0, str(Path(__file__).parent))
+from solid_fraction_map import snapshot_solid_fraction
+
 BIN = 0.007  # m
 OPEN = 0.2
 
@@ -32,13 +35,11 @@ def history(run: Path, every: int):
     xe = np.arange(tip, tip + 0.15 + BIN / 2, BIN)
     ye = np.arange(0.0, 0.3 + BIN / 2, BIN)
     yc = 0.5 * (ye[1:] + ye[:-1]) - axis
+    cell = BIN * BIN * 1e6  # mm^2
     rows = []
     for path in list_snapshots(run)[::every]:
         snap = read_particle_snapshot(path)
-        pos, r = snap["position"], snap["radius"]
-        h, _, _ = np.histogram2d(pos[:, 0], pos[:, 1], bins=(xe, ye), weights=4 / 3 * np.pi * r**3)
-        open_ = h / (BIN * BIN * case.domain.thickness) < OPEN
-        cell = BIN * BIN * 1e6
+        open_ = snapshot_solid_fraction(snap, xe, ye, case.domain.thickness) < OPEN
         heights = np.broadcast_to(yc, open_.shape)[open_] * 1e3
         mouth = open_[:, np.abs(yc) <= 0.02].sum() * cell
         rows.append((snap["time"], open_.sum() * cell, heights.mean() if heights.size else np.nan, mouth))

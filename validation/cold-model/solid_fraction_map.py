@@ -24,6 +24,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 
+def snapshot_solid_fraction(snap: dict, xe, ye, thickness: float) -> np.ndarray:
+    """The solid fraction of one particle snapshot in the x-y bins with edges ``xe``, ``ye`` (m), over
+    the whole ``thickness``: the spheres' volume at their centres' bins over the bins' volume."""
+    pos, r = snap["position"], snap["radius"]
+    h, _, _ = np.histogram2d(pos[:, 0], pos[:, 1], bins=(xe, ye), weights=4 / 3 * np.pi * r**3)
+    return h / (np.diff(xe)[:, None] * np.diff(ye)[None, :] * thickness)
+
+
 def solid_fraction(run: Path, last: int, bin_m: float):
     case = load_case(RunDir(run).case_file, force=True)
     paths = list_snapshots(run)[-last:]
@@ -34,11 +42,9 @@ def solid_fraction(run: Path, last: int, bin_m: float):
     times = []
     for p in paths:
         snap = read_particle_snapshot(p)
-        pos, r = snap["position"], snap["radius"]
         times.append(snap["time"])
-        h, _, _ = np.histogram2d(pos[:, 0], pos[:, 1], bins=(xe, ye), weights=4 / 3 * np.pi * r**3)
-        acc += h
-    acc /= len(paths) * bin_m * bin_m * d.thickness
+        acc += snapshot_solid_fraction(snap, xe, ye, d.thickness)
+    acc /= len(paths)
     return case, xe, ye, acc, (min(times), max(times))
 
 
