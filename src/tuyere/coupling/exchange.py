@@ -23,26 +23,33 @@ import numpy as np
 
 from tuyere.coupling import _kernels
 from tuyere.coupling.subpoints import MAPPINGS
-from tuyere.coupling.void_fraction import GridMap, subpoint_index
+from tuyere.coupling.void_fraction import CellGeometry, GridMap, cell_map, subpoint_index
 
 SOLVED_STATUSES = (0, 2)  # the gas's SOLVED and OUTFLOW faces
 
 
 def face_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "divided") -> tuple[GridMap, ...]:
     """One `GridMap` per velocity component on the faces of a `tuyere.gas.GasGrid`."""
+    return particle_maps(position, radius, grid, method=method)[1]
+
+
+def particle_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "divided"):
+    """The cell map (`tuyere.coupling.void_fraction.map_particles` on ``grid``'s cells) and the three
+    face maps (`face_maps`) of the spheres, from one pass over their sub-points: ``(cell_map, face_maps)``."""
     pts = MAPPINGS[method]()
-    periodic = tuple(grid.periodic(a) for a in range(3))
-    maps = []
+    cells = CellGeometry(np.array(grid.origin, float), np.array(grid.spacing, float), grid.shape, grid.periodic(2))
+    shape = [grid.face_shape(a) for a in range(3)] + [grid.shape]
+    shift = np.vstack([0.5 * np.eye(3), np.zeros(3)])
+    periodic = [[grid.periodic(b) for b in range(3)]] * 3 + [[False, False, cells.periodic_z]]
+    index = subpoint_index(position, radius, pts, grid.origin, grid.spacing, shape, shift, periodic)
+    solved = np.zeros((3, max(int(np.prod(s)) for s in shape[:3])), np.bool_)
     for a in range(3):
-        shape = grid.face_shape(a)
-        shift = np.zeros(3)
-        shift[a] = 0.5
-        index = subpoint_index(position, radius, pts, grid.origin, grid.spacing, shape, shift, periodic)
-        # a sphere with every sub-point on fixed faces gets all-zero weights: it neither
-        # feels nor moves the gas along that axis (both sides agree, so momentum still balances)
-        weight = _kernels.face_weights(index, np.isin(grid.face_status(a).ravel(), SOLVED_STATUSES))
-        maps.append(GridMap(index, weight, shape))
-    return tuple(maps)
+        flags = np.isin(grid.face_status(a).ravel(), SOLVED_STATUSES)
+        solved[a, :len(flags)] = flags
+    # a sphere with every sub-point on fixed faces gets all-zero weights: it neither
+    # feels nor moves the gas along that axis (both sides agree, so momentum still balances)
+    weight = _kernels.face_weights(index[:3], solved)
+    return cell_map(index[3], len(pts), cells), tuple(GridMap(index[a], weight[a], shape[a]) for a in range(3))
 
 
 @dataclass(frozen=True)
@@ -58,8 +65,11 @@ class FaceSink:
 
 
 def gas_velocity_at_particles(maps: tuple[GridMap, ...], u_faces) -> np.ndarray:
-    """(N, 3) gas velocity at the particles from the face components, m/s."""
-    return np.column_stack([maps[a].interpolate(u_faces[a]) for a in range(3)])
+    """(N, 3) gas velocity at the particles from the face components, m/s (one compiled pass)."""
+    args = []
+    for m, u in zip(maps, u_faces):
+        args += [m.index, m.weight, np.ascontiguousarray(u, dtype=np.float64).ravel()]
+    return _kernels.gather_faces(*args)
 
 
 def face_sink(maps: tuple[GridMap, ...], drag_coefficient: np.ndarray, velocity: np.ndarray,

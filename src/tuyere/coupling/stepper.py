@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuyere.coupling.drag import particle_drag_coefficient
-from tuyere.coupling.exchange import face_maps, face_pressure_gradient, face_sink, gas_velocity_at_particles
+from tuyere.coupling.exchange import face_pressure_gradient, face_sink, gas_velocity_at_particles, particle_maps
 from tuyere.coupling.smoothing import SolidSmoothing
 from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
 from tuyere.errors import SimulationError
@@ -113,10 +113,9 @@ class CoupledStepper:
         n = n_steps or self.interval(gas_state)
         dt_gas = n * self.dem.dt
         pos, rad, v = particles.position, particles.radius, particles.velocity.copy()
-        cmap = map_particles(pos, rad, self.cells, method=self.method)
+        cmap, maps = particle_maps(pos, rad, self.grid, method=self.method)
         vol = _volume(rad)
         eps = self._void_fraction(cmap, vol)
-        maps = face_maps(pos, rad, self.grid, method=self.method)
         eps_i = cmap.interpolate(eps)
         slip = np.linalg.norm(gas_velocity_at_particles(maps, gas_state.u) - v, axis=1)
         k = particle_drag_coefficient(self.law, eps_i, slip, rad, self.rho, self.mu)

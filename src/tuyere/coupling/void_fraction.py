@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from tuyere.coupling import _kernels
@@ -64,7 +65,8 @@ class GridMap:
     def distribute(self, values: np.ndarray) -> np.ndarray:
         """Per-node sums Q_c = sum_i w_ic q_i, shape ``shape`` (+ trailing)."""
         vals = np.ascontiguousarray(values, dtype=np.float64)
-        out = _kernels.deposit(self.index, self.weight, vals.reshape(len(vals), -1), self.n_nodes)
+        out = _kernels.deposit(self.index, self.weight, vals.reshape(len(vals), -1), self.n_nodes,
+                               numba.get_num_threads())
         return out.reshape(self.shape + vals.shape[1:])
 
     def interpolate(self, field: np.ndarray) -> np.ndarray:
@@ -75,12 +77,19 @@ class GridMap:
 
 
 def subpoint_index(position, radius, points, origin, spacing, shape, shift, periodic) -> np.ndarray:
-    """(N, M) flat indices of the sub-points ``points`` (M, 3) of each sphere (see `_kernels`)."""
+    """(G, N, M) flat indices of the sub-points ``points`` (M, 3) of each sphere on G grids of one
+    origin and spacing: ``shape``, ``shift`` and ``periodic`` (G, 3), one row a grid (see `_kernels`)."""
     return _kernels.subpoint_index(
         np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64),
         points, np.asarray(origin, dtype=np.float64), np.asarray(spacing, dtype=np.float64),
-        np.asarray(shape, dtype=np.int64), np.asarray(shift, dtype=np.float64), np.asarray(periodic, dtype=np.bool_),
+        np.asarray(shape, dtype=np.int64).reshape(-1, 3), np.asarray(shift, dtype=np.float64).reshape(-1, 3),
+        np.asarray(periodic, dtype=np.bool_).reshape(-1, 3),
     )
+
+
+def cell_map(index: np.ndarray, points: int, geometry: CellGeometry) -> GridMap:
+    """The cell `GridMap` of the (N, M) cell indices of spheres of ``points`` sub-points each."""
+    return GridMap(index, np.full(index.shape, 1.0 / points), geometry.shape)
 
 
 def map_particles(position: np.ndarray, radius: np.ndarray, geometry: CellGeometry,
@@ -89,7 +98,7 @@ def map_particles(position: np.ndarray, radius: np.ndarray, geometry: CellGeomet
     pts = MAPPINGS[method]()
     index = subpoint_index(position, radius, pts, geometry.origin, geometry.spacing, geometry.shape,
                            np.zeros(3), (False, False, geometry.periodic_z))
-    return GridMap(index, np.full(index.shape, 1.0 / len(pts)), geometry.shape)
+    return cell_map(index[0], len(pts), geometry)
 
 
 def void_fraction(cell_map: GridMap, volume: np.ndarray, cell_volume: float, *, floor: float = 0.0,
