@@ -12,54 +12,81 @@ def _wrap(i, n, periodic):
     return min(max(i, 0), n - 1)
 
 
-@njit(cache=True, parallel=True)
-def subpoint_index(position, radius, unit_points, origin, spacing, shape, shift, periodic):
-    """Flat index of every sub-point of every particle on each of G grids, (G, N, M).
+@njit(cache=True, inline="always")
+def _scaled(position, radius, unit_points, origin, spacing, i, k, a):
+    """q = (x - origin) / spacing along axis a of sub-point k of particle i, x = position + radius * point."""
+    return (position[i, a] + radius[i] * unit_points[k, a] - origin[a]) / spacing[a]
 
-    Sub-point k of particle i sits at ``position[i] + radius[i] * unit_points[k]``.
-    On grid g, along axis a, the index is floor((x - origin) / spacing + shift[g, a]):
-    shift 0 gives the cell holding the point, 0.5 the nearest face; grid g has the
-    shape ``shape[g]`` and its axes clamp or, where ``periodic[g, a]``, wrap. The G
-    grids share origin and spacing (the cells and the three face grids of one gas
-    grid), so each sub-point's (x - origin) / spacing is computed once for all of them.
+
+@njit(cache=True, parallel=True)
+def subpoint_index(position, radius, unit_points, origin, spacing, shape, periodic):
+    """Flat index of the cell of ``shape`` holding every sub-point of every particle, (N, M).
+
+    Sub-point k of particle i sits at ``position[i] + radius[i] * unit_points[k]``; along
+    an axis its cell is floor((x - origin) / spacing), clamped to the grid or, where
+    ``periodic``, wrapped.
     """
-    n, m, ng = position.shape[0], unit_points.shape[0], shape.shape[0]
-    out = np.empty((ng, n, m), dtype=np.int64)
-    for i in prange(n):  # a particle writes only its own rows
+    n, m = position.shape[0], unit_points.shape[0]
+    n0, n1, n2 = shape[0], shape[1], shape[2]
+    out = np.empty((n, m), dtype=np.int64)
+    for i in prange(n):  # a particle writes only its own row
         for k in range(m):
-            q0 = (position[i, 0] + radius[i] * unit_points[k, 0] - origin[0]) / spacing[0]
-            q1 = (position[i, 1] + radius[i] * unit_points[k, 1] - origin[1]) / spacing[1]
-            q2 = (position[i, 2] + radius[i] * unit_points[k, 2] - origin[2]) / spacing[2]
-            for g in range(ng):
-                s0, s1, s2 = shape[g, 0], shape[g, 1], shape[g, 2]
-                i0 = _wrap(int(np.floor(q0 + shift[g, 0])), s0, periodic[g, 0])
-                i1 = _wrap(int(np.floor(q1 + shift[g, 1])), s1, periodic[g, 1])
-                i2 = _wrap(int(np.floor(q2 + shift[g, 2])), s2, periodic[g, 2])
-                out[g, i, k] = (i0 * s1 + i1) * s2 + i2
+            i0 = _wrap(int(np.floor(_scaled(position, radius, unit_points, origin, spacing, i, k, 0))), n0, periodic[0])
+            i1 = _wrap(int(np.floor(_scaled(position, radius, unit_points, origin, spacing, i, k, 1))), n1, periodic[1])
+            i2 = _wrap(int(np.floor(_scaled(position, radius, unit_points, origin, spacing, i, k, 2))), n2, periodic[2])
+            out[i, k] = (i0 * n1 + i1) * n2 + i2
     return out
 
 
 @njit(cache=True, parallel=True)
-def face_weights(index, solved):
-    """Weights of the sub-points on the faces the gas solves, (G, N, M) of the indices ``index``
-    (G, N, M) and the flags ``solved`` (G, F): on grid g, 1/count of a sphere's solved
-    sub-points on each, 0 on the others (all 0 when none is solved).
+def staggered_subpoint_index(position, radius, unit_points, origin, spacing, shape, periodic, cell_periodic,
+                             x, y, z, cells):
+    """The sub-points' flat indices on the three face grids and the cells of a staggered grid,
+    into the (N, M) int64 arrays x, y, z (the faces normal to each axis) and cells.
 
-    Its own kernel: in `subpoint_index`'s body (or in a second loop beside it, which numba
-    fuses with the first) it made that loop three times slower.
+    The cells are `subpoint_index`'s (``cell_periodic``). Along axis a the nearest face is
+    floor(q + 0.5), q = (x - origin) / spacing; the face grid normal to a has shape[a] + 1
+    faces along a (shape[a] where ``periodic[a]``) and the cells' count along the others, and
+    clamps or wraps as ``periodic``. q is computed once for the four grids.
     """
-    ng, n, m = index.shape
-    weight = np.empty((ng, n, m))
+    n, m = position.shape[0], unit_points.shape[0]
+    n0, n1, n2 = shape[0], shape[1], shape[2]
+    p0, p1, p2 = periodic[0], periodic[1], periodic[2]
+    f0, f1, f2 = n0 + (0 if p0 else 1), n1 + (0 if p1 else 1), n2 + (0 if p2 else 1)
     for i in prange(n):  # a particle writes only its own rows
-        for a in range(ng):
+        for k in range(m):
+            q0 = _scaled(position, radius, unit_points, origin, spacing, i, k, 0)
+            q1 = _scaled(position, radius, unit_points, origin, spacing, i, k, 1)
+            q2 = _scaled(position, radius, unit_points, origin, spacing, i, k, 2)
+            c0, c1, c2 = int(np.floor(q0)), int(np.floor(q1)), int(np.floor(q2))
+            cells[i, k] = ((_wrap(c0, n0, cell_periodic[0]) * n1 + _wrap(c1, n1, cell_periodic[1])) * n2
+                           + _wrap(c2, n2, cell_periodic[2]))
+            a0, a1, a2 = _wrap(c0, n0, p0), _wrap(c1, n1, p1), _wrap(c2, n2, p2)
+            x[i, k] = (_wrap(int(np.floor(q0 + 0.5)), f0, p0) * n1 + a1) * n2 + a2
+            y[i, k] = (a0 * f1 + _wrap(int(np.floor(q1 + 0.5)), f1, p1)) * n2 + a2
+            z[i, k] = (a0 * n1 + a1) * f2 + _wrap(int(np.floor(q2 + 0.5)), f2, p2)
+
+
+@njit(cache=True, parallel=True)
+def face_weights(index_x, index_y, index_z, solved, wx, wy, wz):
+    """Weights of the sub-points on the faces the gas solves, into the (N, M) arrays wx, wy, wz,
+    of the indices of `staggered_subpoint_index` and the flags ``solved`` (3, F): on grid a,
+    1/count of a sphere's solved sub-points on each, 0 on the others (all 0 when none is solved).
+
+    Its own kernel: in the index loop (or in a second loop beside it, which numba fuses with
+    the first) it made that loop three times slower.
+    """
+    n, m = index_x.shape
+    for i in prange(n):  # a particle writes only its own rows
+        for a in range(3):
+            index, weight = (index_x, wx) if a == 0 else ((index_y, wy) if a == 1 else (index_z, wz))
             count = 0
             for k in range(m):
-                if solved[a, index[a, i, k]]:
+                if solved[a, index[i, k]]:
                     count += 1
             w = 1.0 / count if count > 0 else 0.0
             for k in range(m):
-                weight[a, i, k] = w if solved[a, index[a, i, k]] else 0.0
-    return weight
+                weight[i, k] = w if solved[a, index[i, k]] else 0.0
 
 
 @njit(cache=True, parallel=True)

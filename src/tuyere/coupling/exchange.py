@@ -23,7 +23,7 @@ import numpy as np
 
 from tuyere.coupling import _kernels
 from tuyere.coupling.subpoints import MAPPINGS
-from tuyere.coupling.void_fraction import CellGeometry, GridMap, cell_map, subpoint_index
+from tuyere.coupling.void_fraction import GridMap
 
 SOLVED_STATUSES = (0, 2)  # the gas's SOLVED and OUTFLOW faces
 
@@ -33,23 +33,51 @@ def face_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "
     return particle_maps(position, radius, grid, method=method)[1]
 
 
-def particle_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "divided"):
+class MapBuffers:
+    """The arrays of `particle_maps`, kept from one call to the next.
+
+    The maps of a bed are four (N, M) index and four weight arrays, ~80 MB on the cold model's
+    43 000 spheres; fresh ones each coupling step cost the page faults of memory that the
+    allocator had handed back to the system, which tripled the maps' time there.
+    """
+
+    def __init__(self):
+        self._arrays = None
+
+    def arrays(self, n: int, m: int) -> tuple:
+        """Index arrays (x, y, z, cells), int64, and weight arrays (x, y, z, cells), float64, all (n, m);
+        the cell weights hold 1/m."""
+        if self._arrays is None or self._arrays[0].shape != (n, m):
+            index = tuple(np.empty((n, m), np.int64) for _ in range(4))
+            weight = tuple(np.empty((n, m)) for _ in range(3)) + (np.full((n, m), 1.0 / m),)
+            self._arrays = index + weight
+        return self._arrays
+
+
+def particle_maps(position: np.ndarray, radius: np.ndarray, grid, *, method: str = "divided",
+                  buffers: MapBuffers | None = None):
     """The cell map (`tuyere.coupling.void_fraction.map_particles` on ``grid``'s cells) and the three
-    face maps (`face_maps`) of the spheres, from one pass over their sub-points: ``(cell_map, face_maps)``."""
+    face maps (`face_maps`) of the spheres, from one pass over their sub-points: ``(cell_map, face_maps)``.
+
+    With ``buffers``, the maps live in its arrays, which the next call with them overwrites.
+    """
     pts = MAPPINGS[method]()
-    cells = CellGeometry(np.array(grid.origin, float), np.array(grid.spacing, float), grid.shape, grid.periodic(2))
-    shape = [grid.face_shape(a) for a in range(3)] + [grid.shape]
-    shift = np.vstack([0.5 * np.eye(3), np.zeros(3)])
-    periodic = [[grid.periodic(b) for b in range(3)]] * 3 + [[False, False, cells.periodic_z]]
-    index = subpoint_index(position, radius, pts, grid.origin, grid.spacing, shape, shift, periodic)
-    solved = np.zeros((3, max(int(np.prod(s)) for s in shape[:3])), np.bool_)
+    arrays = (buffers or MapBuffers()).arrays(len(radius), len(pts))
+    index, weight = arrays[:4], arrays[4:]
+    _kernels.staggered_subpoint_index(
+        np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64), pts,
+        np.asarray(grid.origin, dtype=np.float64), np.asarray(grid.spacing, dtype=np.float64),
+        np.asarray(grid.shape, dtype=np.int64), np.array([grid.periodic(a) for a in range(3)]),
+        np.array([False, False, grid.periodic(2)]), *index)
+    shape = [grid.face_shape(a) for a in range(3)]
+    solved = np.zeros((3, max(int(np.prod(s)) for s in shape)), np.bool_)
     for a in range(3):
         flags = np.isin(grid.face_status(a).ravel(), SOLVED_STATUSES)
         solved[a, :len(flags)] = flags
     # a sphere with every sub-point on fixed faces gets all-zero weights: it neither
     # feels nor moves the gas along that axis (both sides agree, so momentum still balances)
-    weight = _kernels.face_weights(index[:3], solved)
-    return cell_map(index[3], len(pts), cells), tuple(GridMap(index[a], weight[a], shape[a]) for a in range(3))
+    _kernels.face_weights(*index[:3], solved, *weight[:3])
+    return GridMap(index[3], weight[3], grid.shape), tuple(GridMap(index[a], weight[a], shape[a]) for a in range(3))
 
 
 @dataclass(frozen=True)

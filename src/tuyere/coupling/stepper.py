@@ -37,7 +37,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuyere.coupling.drag import particle_drag_coefficient
-from tuyere.coupling.exchange import face_pressure_gradient, face_sink, gas_velocity_at_particles, particle_maps
+from tuyere.coupling.exchange import (
+    MapBuffers, face_pressure_gradient, face_sink, gas_velocity_at_particles, particle_maps,
+)
 from tuyere.coupling.smoothing import SolidSmoothing
 from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
 from tuyere.errors import SimulationError
@@ -82,6 +84,7 @@ class CoupledStepper:
         self.formulation = FORMULATIONS[c.formulation]
         self.rho, self.mu = case.gas.density, case.gas.viscosity
         self.exchange = Exchange()
+        self._map_buffers = MapBuffers()  # the maps' arrays, reused from one coupling step to the next
         self.gas_step_interval = round(case.gas.step / case.dem.step)  # 0: automatic (whole: `Case` checks it)
 
     def void_fraction(self, particles) -> np.ndarray:
@@ -113,7 +116,7 @@ class CoupledStepper:
         n = n_steps or self.interval(gas_state)
         dt_gas = n * self.dem.dt
         pos, rad, v = particles.position, particles.radius, particles.velocity.copy()
-        cmap, maps = particle_maps(pos, rad, self.grid, method=self.method)
+        cmap, maps = particle_maps(pos, rad, self.grid, method=self.method, buffers=self._map_buffers)
         vol = _volume(rad)
         eps = self._void_fraction(cmap, vol)
         eps_i = cmap.interpolate(eps)

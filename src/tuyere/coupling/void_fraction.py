@@ -76,29 +76,20 @@ class GridMap:
         return out.reshape((self.index.shape[0],) + f.shape[3:])
 
 
-def subpoint_index(position, radius, points, origin, spacing, shape, shift, periodic) -> np.ndarray:
-    """(G, N, M) flat indices of the sub-points ``points`` (M, 3) of each sphere on G grids of one
-    origin and spacing: ``shape``, ``shift`` and ``periodic`` (G, 3), one row a grid (see `_kernels`)."""
+def subpoint_index(position, radius, points, geometry: CellGeometry) -> np.ndarray:
+    """Flat indices (N, M) of the cells of ``geometry`` holding the sub-points ``points`` (M, 3) of each sphere."""
     return _kernels.subpoint_index(
-        np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64),
-        points, np.asarray(origin, dtype=np.float64), np.asarray(spacing, dtype=np.float64),
-        np.asarray(shape, dtype=np.int64).reshape(-1, 3), np.asarray(shift, dtype=np.float64).reshape(-1, 3),
-        np.asarray(periodic, dtype=np.bool_).reshape(-1, 3),
-    )
-
-
-def cell_map(index: np.ndarray, points: int, geometry: CellGeometry) -> GridMap:
-    """The cell `GridMap` of the (N, M) cell indices of spheres of ``points`` sub-points each."""
-    return GridMap(index, np.full(index.shape, 1.0 / points), geometry.shape)
+        np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64), points,
+        np.asarray(geometry.origin, dtype=np.float64), np.asarray(geometry.spacing, dtype=np.float64),
+        np.asarray(geometry.shape, dtype=np.int64), np.array([False, False, geometry.periodic_z]))
 
 
 def map_particles(position: np.ndarray, radius: np.ndarray, geometry: CellGeometry,
                   *, method: str = "divided") -> GridMap:
     """The cell `GridMap` of spheres at ``position`` (N, 3) m with ``radius`` (N,) m."""
     pts = MAPPINGS[method]()
-    index = subpoint_index(position, radius, pts, geometry.origin, geometry.spacing, geometry.shape,
-                           np.zeros(3), (False, False, geometry.periodic_z))
-    return cell_map(index[0], len(pts), geometry)
+    index = subpoint_index(position, radius, pts, geometry)
+    return GridMap(index, np.full(index.shape, 1.0 / len(pts)), geometry.shape)
 
 
 def void_fraction(cell_map: GridMap, volume: np.ndarray, cell_volume: float, *, floor: float = 0.0,
