@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tuyere.case import load_case
+from tuyere.errors import SimulationError
 from tuyere.gas import GasGrid, GasSolver
 
 PERIOD = 0.1
@@ -37,9 +38,9 @@ def ergun_coefficient(case, e, state):
     return 150 * (1 - e) ** 2 * mu / (e * d * d) + 1.75 * (1 - e) * rho * speed / d
 
 
-def history(courant):
+def history(courant, corrector="row-sum"):
     """Bed pressure drop (Pa) and outlet mass flow (kg/s) at SAMPLES, steps at Courant ``courant``."""
-    case = load_case("tiny", [f"gas.courant={courant}", "blast.ramp_time=0.02"])
+    case = load_case("tiny", [f"gas.courant={courant}", "blast.ramp_time=0.02", f'gas.corrector="{corrector}"'])
     grid = GasGrid.from_case(case)
     solver = GasSolver(grid, case)
     state = solver.initial_state(breathing_bed(grid, case, 0.0))
@@ -56,18 +57,20 @@ def history(courant):
     return np.array(out), steps
 
 
-def test_courant_20_follows_a_resolved_breathing_void():
-    ref, n1 = history(1.0)
-    half, n2 = history(2.0)
-    four, n4 = history(4.0)
-    big, n20 = history(20.0)
+@pytest.mark.parametrize("corrector", ["row-sum", "diagonal"])
+def test_courant_20_follows_a_resolved_breathing_void(corrector):
+    """Both correctors (`gas.corrector`): the tip's void is full of drag-free gas at Courant ~20."""
+    ref, n1 = history(1.0, corrector)
+    half, n2 = history(2.0, corrector)
+    four, n4 = history(4.0, corrector)
+    big, n20 = history(20.0, corrector)
     scale = np.abs(ref).max(axis=0)
 
     def error(run):
         return np.abs(run - ref).max(axis=0) / scale
 
     e2, e4, e20 = error(half), error(four), error(big)
-    print(f"steps {n1}/{n2}/{n4}/{n20}; max error (pressure drop, outflow) vs Courant 1: "
+    print(f"{corrector}: steps {n1}/{n2}/{n4}/{n20}; max error (pressure drop, outflow) vs Courant 1: "
           f"Courant 2 {e2}, 4 {e4}, 20 {e20}")
     assert n4 < n1 / 3 and n20 < n4 / 3  # the large step is large
     # first order in time: with an error a C at Courant C, the differences from Courant 1 are
@@ -93,3 +96,40 @@ def test_settling_bed_pushes_its_gas_out_unless_the_rate_is_dropped():
         outflow = 0.59 * state.u[1][:, -1, :]
         assert outflow.mean() == pytest.approx(expected, rel=1e-9, abs=1e-9)  # the displaced volume, all of it
         assert np.allclose(outflow, expected, rtol=1e-3, atol=1e-9)
+
+
+def test_correctors_converge_over_the_diagonal_and_diverge_over_the_row_sum_in_free_gas():
+    """One step at Courant 20 of tiny's jet into gas free of drag, with 1 to 8 PISO correctors.
+
+    Each corrector relaxes the momentum residual the last pressure correction left. Over the
+    diagonal a_P it is a Jacobi sweep, a contraction for the upwind M-matrix (factor ≤ (C + δ) /
+    (1 + C + δ) per sweep, C and δ the cell's Courant and diffusion numbers). Over the row sum
+    d = a_P - Σ a_nb, which free gas reduces to e V/dt, it is that sweep over-relaxed by a_P/d ≈ 1 + C:
+    at Courant 20 it grows without bound, which is what made the jet in a void unsteady at Courant 20.
+    """
+    results = {}
+    for corrector in ("row-sum", "diagonal"):
+        case = load_case("tiny", ["gas.courant=4", f'gas.corrector="{corrector}"', 'gas.turbulence="laminar"'])
+        grid = GasGrid.from_case(case)
+        solver = GasSolver(grid, case)
+        state = solver.initial_state(np.ones(grid.shape))
+        for _ in range(60):
+            state = solver.step(state, solver.time_step(state))
+        dt = 5 * solver.time_step(state)  # Courant 20
+        runs = {}
+        for n in range(1, 9):
+            solver.N_CORRECTORS = n
+            try:
+                u = solver.step(state, dt).u
+                runs[n] = max(float(np.abs(c).max()) for c in u), u
+            except SimulationError:
+                runs[n] = (np.inf, None)
+        results[corrector] = runs
+    blast = 100.0  # tiny's blast velocity, m/s
+    # the row sum: 8 correctors blow the jet up (the step fails or reaches many times the blast)
+    assert results["row-sum"][8][0] > 10 * blast
+    # the diagonal: bounded at any count, and each added corrector moves the step less than the last
+    diag = results["diagonal"]
+    assert all(diag[n][0] < 2 * blast for n in diag)
+    change = [max(float(np.abs(a - b).max()) for a, b in zip(diag[n][1], diag[n + 1][1])) for n in range(1, 8)]
+    assert all(later < earlier for earlier, later in zip(change, change[1:])), change

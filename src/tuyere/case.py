@@ -154,6 +154,11 @@ class Gas(_Section):
     outlet_pressure: float = Field(0.0, description="gauge pressure at the top outlet, Pa")
     step: float = Field(0.0, ge=0, description="gas time step, s (a whole number of DEM steps); 0 = the largest stable step")
     courant: float = Field(4.0, gt=0, le=50, description="Courant number of the largest stable step (implicit scheme)")
+    corrector: Literal["row-sum", "diagonal"] = Field(
+        "row-sum", description="the PISO correctors' neighbour correction of the velocity: over the momentum "
+        "matrix's row sum (a z-invariant 3D run equals the 2D run to round-off) or over its diagonal (OpenFOAM's "
+        "consistent PISO, stable at large Courant numbers in gas free of drag, where the row sum over-corrects; "
+        "docs/gas.md)")
     front_back: Literal["walls", "periodic"] | None = Field(
         None, description="the gas's z boundaries: no-slip walls or periodic; default as walls.front_back (the "
         "other choice separates what the front and back walls do to the gas from what they do to the spheres)")

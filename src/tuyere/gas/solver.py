@@ -194,6 +194,8 @@ class GasSolver:
         #: largest step; its time error (first order, ~Courant/20 x 5 % on a void breathing
         #: with a 0.1 s period) is measured in tests/test_gas_transient.py
         self.courant = g.courant
+        #: the correctors' neighbour correction over a_P (``gas.corrector = "diagonal"``) or over the row sum d
+        self.diagonal_corrector = g.corrector == "diagonal"
         self.on_diverge = on_diverge
         self._periodic = np.array([grid.periodic(a) for a in range(3)])
         self._status = [grid.face_status(a) for a in range(3)]
@@ -429,7 +431,7 @@ class GasSolver:
         p_out = self.p_out / rho
 
         # ---- momentum predictor
-        diag, b0s, u_star, mom_it = [], [], [], []
+        diag, adiag, pts, b0s, u_star, mom_it = [], [], [], [], [], []
         for a in range(3):
             m = self._mom[a]
             perm = m["perm"]
@@ -452,9 +454,12 @@ class GasSolver:
             aP = linear.row_sums(m["A"])
             floor = 0.5 * V / dt * ef_new[a].ravel()
             aP = np.where(self._status[a].ravel() == _FIXED, 1.0, np.maximum(aP, floor))
-            rhs = m["b0"] + V * self._pressure_term(p_kin, p_out, ef_new[a], a).ravel()
-            x, it = self._solve_momentum(m["A"], rhs, state.u[a].ravel(), f"momentum {'xyz'[a]}", state)
+            pt = V * self._pressure_term(p_kin, p_out, ef_new[a], a).ravel()
+            pts.append(pt)
+            x, it = self._solve_momentum(m["A"], m["b0"] + pt, state.u[a].ravel(), f"momentum {'xyz'[a]}", state)
             diag.append(aP)
+            if self.diagonal_corrector:
+                adiag.append(m["A"].diagonal())
             b0s.append(m["b0"].copy())
             u_star.append(x)
             mom_it.append(it)
@@ -483,8 +488,15 @@ class GasSolver:
             uhat = []
             for a in range(3):
                 A = self._mom[a]["A"]
-                # d û = b - Σ_nb a_nb (u_P - u_nb) = b + d u - A u
-                uhat.append((u[a] + linear.residual(A, u[a], b0s[a]) / diag[a]).reshape(grid.face_shape(a)))
+                if self.diagonal_corrector:
+                    # û = u + r / a_P - G(p) / d: the residual r = b + G(p) - A u of the pressure p that u
+                    # was corrected with (the predictor's, then the last corrector's) over the diagonal,
+                    # that pressure's part over d (OpenFOAM's HbyA - (rAU - rAtU) grad p)
+                    r = linear.residual(A, u[a], b0s[a] + pts[a])
+                    uhat.append((u[a] + r / adiag[a] - pts[a] / diag[a]).reshape(grid.face_shape(a)))
+                else:
+                    # d û = b - Σ_nb a_nb (u_P - u_nb) = b + d u - A u
+                    uhat.append((u[a] + linear.residual(A, u[a], b0s[a]) / diag[a]).reshape(grid.face_shape(a)))
             rhs = -V * dedt - V * divergence(grid, [ef_new[a] * uhat[a] for a in range(3)])
             for sl, term in outlet_terms:
                 rhs[sl] += term
@@ -494,7 +506,8 @@ class GasSolver:
                                               self.PRESSURE_RTOL if final else self.PRESSURE_RTOL_NONFINAL)
             p_kin = p_flat.reshape(grid.shape)
             p_it.append(it)
-            u = [(uhat[a] + V * self._pressure_term(p_kin, p_out, ef_new[a], a) / diag[a].reshape(uhat[a].shape)).ravel()
+            pts = [V * self._pressure_term(p_kin, p_out, ef_new[a], a).ravel() for a in range(3)]
+            u = [(uhat[a] + pts[a].reshape(uhat[a].shape) / diag[a].reshape(uhat[a].shape)).ravel()
                  for a in range(3)]
         u = tuple(u[a].reshape(grid.face_shape(a)) for a in range(3))
         flux = [ef_new[a] * u[a] for a in range(3)]
