@@ -46,7 +46,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuyere.coupling.drag import DragShape, body_drag_coefficient, particle_drag_coefficient, volume_equivalent_diameter
-from tuyere.coupling.exchange import face_maps, face_pressure_gradient, face_sink, gas_velocity_at_particles
+from tuyere.coupling.exchange import (
+    MapBuffers, face_pressure_gradient, face_sink, gas_velocity_at_particles, particle_maps,
+)
 from tuyere.coupling.smoothing import SolidSmoothing
 from tuyere.coupling.void_fraction import CellGeometry, map_particles, void_fraction
 from tuyere.errors import SimulationError
@@ -100,6 +102,7 @@ class CoupledStepper:
             body_shape = DragShape(case_template(case).sphericity)
         self.body_shape = body_shape
         self.exchange = Exchange()
+        self._map_buffers = MapBuffers()  # the maps' arrays, reused from one coupling step to the next
         self.gas_step_interval = round(case.gas.step / case.dem.step)  # 0: automatic (whole: `Case` checks it)
 
     def void_fraction(self, particles) -> np.ndarray:
@@ -132,14 +135,14 @@ class CoupledStepper:
         n = n_steps or self.interval(gas_state)
         dt_gas = n * self.dem.dt
         pos, rad, v = particles.position, particles.radius, particles.velocity.copy()
-        cmap = map_particles(pos, rad, self.cells, method=self.method)
-        vol = particles.solid_volume()
-        eps = self._void_fraction(cmap, vol)
         clumps = particles.bodies is not None
-        if clumps:  # from here on the bodies, as their volume-equivalent spheres
+        if clumps:  # the sub-spheres fill the cells; from here on the bodies, as their volume-equivalent spheres
+            eps = self._void_fraction(map_particles(pos, rad, self.cells, method=self.method), particles.solid_volume())
             pos, rad, v, vol = self._equivalent_spheres(particles.bodies)
-            cmap = map_particles(pos, rad, self.cells, method=self.method)
-        maps = face_maps(pos, rad, self.grid, method=self.method)
+        cmap, maps = particle_maps(pos, rad, self.grid, method=self.method, buffers=self._map_buffers)
+        if not clumps:
+            vol = particles.solid_volume()
+            eps = self._void_fraction(cmap, vol)
         eps_i = cmap.interpolate(eps)
         slip = np.linalg.norm(gas_velocity_at_particles(maps, gas_state.u) - v, axis=1)
         if clumps:

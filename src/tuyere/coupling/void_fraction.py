@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from tuyere.coupling import _kernels
@@ -64,7 +65,8 @@ class GridMap:
     def distribute(self, values: np.ndarray) -> np.ndarray:
         """Per-node sums Q_c = sum_i w_ic q_i, shape ``shape`` (+ trailing)."""
         vals = np.ascontiguousarray(values, dtype=np.float64)
-        out = _kernels.deposit(self.index, self.weight, vals.reshape(len(vals), -1), self.n_nodes)
+        out = _kernels.deposit(self.index, self.weight, vals.reshape(len(vals), -1), self.n_nodes,
+                               numba.get_num_threads())
         return out.reshape(self.shape + vals.shape[1:])
 
     def interpolate(self, field: np.ndarray) -> np.ndarray:
@@ -74,21 +76,19 @@ class GridMap:
         return out.reshape((self.index.shape[0],) + f.shape[3:])
 
 
-def subpoint_index(position, radius, points, origin, spacing, shape, shift, periodic) -> np.ndarray:
-    """(N, M) flat indices of the sub-points ``points`` (M, 3) of each sphere (see `_kernels`)."""
+def subpoint_index(position, radius, points, geometry: CellGeometry) -> np.ndarray:
+    """Flat indices (N, M) of the cells of ``geometry`` holding the sub-points ``points`` (M, 3) of each sphere."""
     return _kernels.subpoint_index(
-        np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64),
-        points, np.asarray(origin, dtype=np.float64), np.asarray(spacing, dtype=np.float64),
-        np.asarray(shape, dtype=np.int64), np.asarray(shift, dtype=np.float64), np.asarray(periodic, dtype=np.bool_),
-    )
+        np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(radius, dtype=np.float64), points,
+        np.asarray(geometry.origin, dtype=np.float64), np.asarray(geometry.spacing, dtype=np.float64),
+        np.asarray(geometry.shape, dtype=np.int64), np.array([False, False, geometry.periodic_z]))
 
 
 def map_particles(position: np.ndarray, radius: np.ndarray, geometry: CellGeometry,
                   *, method: str = "divided") -> GridMap:
     """The cell `GridMap` of spheres at ``position`` (N, 3) m with ``radius`` (N,) m."""
     pts = MAPPINGS[method]()
-    index = subpoint_index(position, radius, pts, geometry.origin, geometry.spacing, geometry.shape,
-                           np.zeros(3), (False, False, geometry.periodic_z))
+    index = subpoint_index(position, radius, pts, geometry)
     return GridMap(index, np.full(index.shape, 1.0 / len(pts)), geometry.shape)
 
 
