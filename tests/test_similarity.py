@@ -1,5 +1,7 @@
 """Froude similarity, by hand."""
 
+import math
+
 import pytest
 
 from tuyere.case import load_case
@@ -51,3 +53,43 @@ def test_paper_slot_blast_over_the_slot_by_hand():
     loose = fluidisation(load_case("paper-slot"), solid_fraction=0.54)
     assert loose["U_over_U_mf"] < f["U_over_U_mf"]
     assert f["U_over_U_mf"] / loose["U_over_U_mf"] == pytest.approx((0.46 / 0.40) ** 1.5, rel=0.03)
+
+
+def test_wen_yu_solves_its_published_quadratic_and_has_both_limits():
+    """Wen & Yu (1966) published Ar = 1650 Re_mf + 24.5 Re_mf^2; the root form's 33.7 and 0.0408 are its
+    constants rounded (1650 / 49 = 33.67, 1 / 24.5 = 0.04082), so the root solves it to 2e-3."""
+    from tuyere.similarity import G, wen_yu_minimum_fluidisation_velocity
+
+    rho_p, rho_g, mu = 1190.0, 1.23, 1.78e-5
+    for d in (1e-4, 3.5e-3, 0.04):
+        u = wen_yu_minimum_fluidisation_velocity(d, rho_p, rho_g, mu)
+        re, ar = rho_g * u * d / mu, d**3 * rho_g * (rho_p - rho_g) * G / mu**2
+        assert 1650 * re + 24.5 * re**2 == pytest.approx(ar, rel=2e-3)
+    # small particles: Re_mf = 0.0408 Ar / 67.4 (Kunii & Levenspiel's Ar / 1650); large: sqrt(0.0408 Ar)
+    d = 2e-5
+    assert wen_yu_minimum_fluidisation_velocity(d, rho_p, rho_g, mu) == pytest.approx(
+        0.0408 / 67.4 * d**2 * (rho_p - rho_g) * G / mu, rel=1e-4)
+    d = 2.0
+    ar = d**3 * rho_g * (rho_p - rho_g) * G / mu**2
+    assert wen_yu_minimum_fluidisation_velocity(d, rho_p, rho_g, mu) == pytest.approx(
+        (0.0408 * ar) ** 0.5 * mu / (rho_g * d), rel=1e-3)
+
+
+def test_eisfeld_schnitzlein_unbounded_limit_wall_trends_and_fluidisation():
+    from tuyere.similarity import (G, eisfeld_schnitzlein_gradient, eisfeld_schnitzlein_minimum_fluidisation_velocity,
+                                   hydraulic_diameter)
+
+    d, rho_g, mu, e = 3.5e-3, 1.23, 1.78e-5, 0.44
+    # no wall: A_w = 1, B_w = k2^2 = 0.87^2
+    for u in (0.01, 1.0):
+        assert eisfeld_schnitzlein_gradient(u, d, rho_g, mu, e, math.inf) == pytest.approx(
+            154 * (1 - e) ** 2 * mu * u / (e**3 * d**2) + (1 - e) * rho_g * u**2 / (0.87**2 * e**3 * d), rel=1e-12)
+    # a near wall raises the viscous loss (A_w^2 > 1: the wall's own surface); in a tube of two beads the
+    # inertial loss falls (B_w > A_w k2^2: the loose wall layer), the opposing trends the literature reports
+    narrow = hydraulic_diameter(0.26, 0.0177)
+    assert narrow == pytest.approx(4 * 0.26 * 0.0177 / (2 * (0.26 + 0.0177)), rel=1e-12)
+    slow, fast = 1e-3, 500.0
+    assert eisfeld_schnitzlein_gradient(slow, d, rho_g, mu, e, narrow) > eisfeld_schnitzlein_gradient(slow, d, rho_g, mu, e, math.inf)
+    assert eisfeld_schnitzlein_gradient(fast, d, rho_g, mu, e, 2 * d) < eisfeld_schnitzlein_gradient(fast, d, rho_g, mu, e, math.inf)
+    u = eisfeld_schnitzlein_minimum_fluidisation_velocity(d, 1190.0, rho_g, mu, e, narrow)
+    assert eisfeld_schnitzlein_gradient(u, d, rho_g, mu, e, narrow) == pytest.approx((1 - e) * (1190.0 - rho_g) * G, rel=1e-12)

@@ -12,6 +12,8 @@ edges, so the inlet is exactly S x S; cells are about --cell mm.
 
     python make_mesh.py                     # flush inlet (the default case)
     python make_mesh.py --protrusion 30     # tuyere's 30 mm protrusion
+    python make_mesh.py --floor-inlet       # the same blocks and cells, the whole floor the inlet
+                                            # (a uniform inflow from below: the fixed bed's gradient)
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ def main(argv=None) -> None:
     ap.add_argument("--axis", type=float, default=50.0, help="inlet axis height, mm [50]")
     ap.add_argument("--protrusion", type=float, default=0.0, help="tube depth into the slot, mm [0: flush]")
     ap.add_argument("--cell", type=float, default=4.4, help="target cell size, mm [4.4]")
+    ap.add_argument("--floor-inlet", action="store_true", help="the floor is the inlet; the side inlet a wall")
     ap.add_argument("--out", default=str(Path(__file__).parent / "case" / "system" / "blockMeshDict"))
     a = ap.parse_args(argv)
 
@@ -82,6 +85,8 @@ def main(argv=None) -> None:
             face = tuple(c[q] for q in f)
             if d == (0, 1, 0) and b[1] == 2:
                 patches["outlet"].append(face)
+            elif a.floor_inlet:
+                patches["inlet" if d == (0, -1, 0) and b[1] == 0 else "walls"].append(face)
             elif b[1] == 1 and b[2] == 1 and ((tube and nb == tube) or (not tube and d == (-1, 0, 0))):
                 patches["inlet"].append(face)
             else:
@@ -101,7 +106,8 @@ def main(argv=None) -> None:
         out.append("        );\n    }\n")
     out.append(");\n\nmergePatchPairs\n(\n);\n")
     Path(a.out).write_text("".join(out))
-    print(f"{a.out}: cells {sum(nx)} x {sum(ny)} x {sum(nz)}, inlet {a.inlet} mm square at y = {a.axis} mm, "
+    inlet = "the floor" if a.floor_inlet else f"{a.inlet} mm square at y = {a.axis} mm"
+    print(f"{a.out}: cells {sum(nx)} x {sum(ny)} x {sum(nz)}, inlet {inlet}, "
           f"protrusion {a.protrusion} mm, {len(blocks)} blocks")
 
 

@@ -17,6 +17,8 @@ does not do that (the first gas fraction is computed with the spheres in).
 
     python make_positions.py                     # 6000 spheres of 3.5 mm
     python make_positions.py --count 2000        # a 44 mm bed: below the inlet's 50 mm
+    python make_positions.py --bed runs/cut-bed/settled.h5   # the centres of a settled tuyere bed
+                                                 # (monodisperse, 3.5 mm): both codes on one packing
 """
 from __future__ import annotations
 
@@ -81,6 +83,21 @@ def random_spread(count, d, gap, lo, hi, rng, tube=None, iterations=5000):
     raise SystemExit(f"overlaps left after {iterations} iterations: fewer spheres or a taller --top")
 
 
+def write_bed(bed, d, out) -> None:
+    """The centres of the settled tuyere bed ``bed`` as the positions file ``out``; its spheres must all
+    have the diameter ``d`` (m), the case's one size (`fixedValueDistribution`)."""
+    import h5py
+
+    with h5py.File(bed, "r") as f:
+        p, r = f["position"][...], f["radius"][...]
+    if not np.allclose(2 * r, d, rtol=1e-9, atol=0):
+        raise SystemExit(f"{bed}: diameters {2e3 * r.min():.4g}-{2e3 * r.max():.4g} mm; the case injects "
+                         f"{d * 1e3:g} mm spheres only")
+    body = "".join(f"({x:.9f} {y:.9f} {z:.9f})\n" for x, y, z in p)
+    Path(out).write_text(HEADER + f"{len(p)}\n(\n" + body + ")\n")
+    print(f"{out}: the {len(p)} centres of {bed}, y {p[:, 1].min() * 1e3:.1f}-{p[:, 1].max() * 1e3:.1f} mm")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--count", type=int, default=6000, help="spheres [6000]")
@@ -93,8 +110,12 @@ def main(argv=None) -> None:
     ap.add_argument("--inlet", type=float, default=8.86, help="mm [8.86]")
     ap.add_argument("--axis", type=float, default=50.0, help="mm [50]")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--bed", help="a settled tuyere bed (HDF5, `tuyere run --settle-only`): write its centres")
     ap.add_argument("--out", default=str(Path(__file__).parent / "case" / "constant" / "kinematicCloudPositions"))
     a = ap.parse_args(argv)
+    if a.bed:
+        write_bed(a.bed, a.diameter * 1e-3, a.out)
+        return
     mm = 1e-3
     d, gap = a.diameter * mm, a.gap * mm
     m = d / 2 + gap

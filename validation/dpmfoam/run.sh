@@ -13,6 +13,11 @@
 #   VELOCITY [56.6]   inlet superficial velocity, m/s (Table A2's 16 m3/h)
 #   COUNT [6000]      spheres;  PROTRUSION [0] tube depth, mm (0: flush inlet)
 #   CELL [4.4]        gas cell size, mm (8.86: 11 x 23 x 3 cells, the inlet one face)
+#   BED               a settled tuyere bed (HDF5): inject its centres instead of a random
+#                     start (make_positions.py --bed); both codes then start from one packing
+#   INLET [side]      side: the square inlet on the left wall; floor: the whole floor is the
+#                     inlet (make_mesh.py --floor-inlet), VELOCITY then upwards
+#   OUTER [1], CORRECTORS [2]  PIMPLE's nOuterCorrectors and nCorrectors (fvSolution)
 #   RESOLUTION [12]   collisionResolutionSteps: substeps per Hertz contact time
 #                     at the fastest sphere's speed (pair and wall models)
 #   STAGES ["mesh settle blast convert"]  which stages to run (a RUN_DIR
@@ -33,6 +38,10 @@ RESOLUTION=${RESOLUTION:-12}
 STAGES=${STAGES:-mesh settle blast convert}
 PYTHON=${PYTHON:-python3}
 NICE=${NICE:-19}
+BED=${BED:-}
+INLET=${INLET:-side}
+OUTER=${OUTER:-1}
+CORRECTORS=${CORRECTORS:-2}
 SETTLE_WRITE=${SETTLE_WRITE:-$(awk -v s="$SETTLE" 'BEGIN{print (s < 0.05 ? s : 0.05)}')}
 
 # Debian's openfoam (v1912) puts its binaries on PATH; they only need to find
@@ -48,14 +57,20 @@ if has mesh; then
     [ -e "$run" ] && { echo "$run exists: remove it, or set STAGES to skip mesh" >&2; exit 1; }
     mkdir -p "$run"
     cp -r "$here/case/0" "$here/case/constant" "$here/case/system" "$run/"
-    "$PYTHON" "$here/make_mesh.py" --protrusion "$PROTRUSION" --cell "$CELL" --out "$run/system/blockMeshDict" | tee -a "$run/log.run"
+    floor=(); [ "$INLET" = floor ] && floor=(--floor-inlet)
+    "$PYTHON" "$here/make_mesh.py" --protrusion "$PROTRUSION" --cell "$CELL" "${floor[@]}" \
+        --out "$run/system/blockMeshDict" | tee -a "$run/log.run"
     # case/constant holds the default bed (6000 spheres, flush inlet, seed 1);
     # anything else is drawn anew (seconds)
-    if [ "$COUNT" != 6000 ] || [ "$PROTRUSION" != 0 ]; then
+    if [ -n "$BED" ]; then
+        "$PYTHON" "$here/make_positions.py" --bed "$BED" --out "$run/constant/kinematicCloudPositions" | tee -a "$run/log.run"
+    elif [ "$COUNT" != 6000 ] || [ "$PROTRUSION" != 0 ]; then
         "$PYTHON" "$here/make_positions.py" --count "$COUNT" --protrusion "$PROTRUSION" \
             --out "$run/constant/kinematicCloudPositions" | tee -a "$run/log.run"
     fi
     sed -i "s/collisionResolutionSteps [0-9]*;/collisionResolutionSteps $RESOLUTION;/" "$run/constant/kinematicCloudProperties"
+    foamDictionary -entry PIMPLE.nOuterCorrectors -set "$OUTER" "$run/system/fvSolution" > /dev/null
+    foamDictionary -entry PIMPLE.nCorrectors -set "$CORRECTORS" "$run/system/fvSolution" > /dev/null
     (cd "$run" && blockMesh > log.blockMesh 2>&1 && checkMesh > log.checkMesh 2>&1)
     grep -q "Mesh OK" "$run/log.checkMesh" || { echo "checkMesh failed: $run/log.checkMesh" >&2; exit 1; }
     log "mesh: $(grep -m1 'cells:' "$run/log.checkMesh" | xargs)"
@@ -89,7 +104,8 @@ if has blast; then
     foamDictionary -entry writeInterval -set "$FRAME" system/controlDict > /dev/null
     # switch the inflow on in the settled time's field (interstitialInletVelocity:
     # superficial velocity; the face value is VELOCITY/alpha)
-    foamDictionary -entry boundaryField.inlet.inletVelocity -set "uniform ($VELOCITY 0 0)" "$tb/U.air" > /dev/null
+    direction="($VELOCITY 0 0)"; [ "$INLET" = floor ] && direction="(0 $VELOCITY 0)"
+    foamDictionary -entry boundaryField.inlet.inletVelocity -set "uniform $direction" "$tb/U.air" > /dev/null
     log "blast: $tb -> $end s at $VELOCITY m/s, frames every $FRAME s"
     t0=$(stamp)
     nice -n "$NICE" DPMFoam > log.blast 2>&1
