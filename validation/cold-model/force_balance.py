@@ -97,7 +97,7 @@ def lift_split(case, position, mass, force) -> dict:
 
 
 def balance_row(case, stepper, state, gas) -> dict:
-    row = {"time_s": float(state.time if gas is None else gas.time)}
+    row = {"time_s": 0.0 if gas is None else float(gas.time)}  # blast time (a state's counts the settle too)
     if gas is None:
         row.update(gas=0.0, gas_column=0.0, gas_rest=0.0)
     else:

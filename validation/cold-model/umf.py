@@ -46,7 +46,9 @@ over the bed, N V_p / (W T H)) and the minimum fluidisation velocities:
   ``periodic``: none, an unbounded bed).
 
 ``--json OUT`` writes the rows and figures; ``--figure`` draws dp/(W'/A) and the rise against U for
-one or more such files.
+one or more such files. ``--bed RUN_DIR`` runs nothing: for a settled full bed (``tuyere run cold-model
+--settle-only``, any ``--set``) it prints the same u_mf correlations at that bed's solid fractions, the
+superficial velocities of Table A2's 16 m3/h and the text's 20 m3/h over the slot, and their ratios.
 
 Cost here (this 2-core machine shared with other runs, one numba thread): the settle ~3-6 min, each
 0.06 s plateau of the 8 750 beads ~1-2 min; a ladder of 12-16 plateaus 20-40 min.
@@ -192,6 +194,29 @@ def correlations(case, phi_interior: float, phi_mean: float, front_back: str) ->
     return out
 
 
+def full_bed_correlations(run_dir: Path) -> dict:
+    """The u_mf correlations of a settled full bed and the blasts' superficial velocities against them."""
+    from tuyere.io.rundir import RunDir
+    from tuyere.particles.checkpoint import load_state
+
+    run = RunDir(run_dir)
+    case = load_case(run.case_file, force=True)
+    summary = run.summary()
+    state = load_state(run.settled)
+    d = case.domain
+    phi_mean = float(state.solid_volume().sum() / (d.length * d.thickness * summary["bed_height_m"]))
+    u_mf = correlations(case, summary["solid_fraction_bulk"], phi_mean, "walls" if case.walls.front_back else "periodic")
+    flows = {"16 m3/h": 16 / 3600, "20 m3/h": 20 / 3600}
+    blasts = {k: {"superficial_m_s": q / (d.length * d.thickness),
+                  **{f"over_{n}": q / (d.length * d.thickness) / v for n, v in u_mf.items() if n != "hydraulic_diameter_m"}}
+              for k, q in flows.items()}
+    return {"run": str(run), "density": case.particles.density, "bed_height_m": summary["bed_height_m"],
+            "solid_fraction_interior": summary["solid_fraction_bulk"], "solid_fraction_mean": phi_mean,
+            "weight_per_area_pa": float(state.mass.sum() * (1 - case.gas.density / case.particles.density) * G
+                                        / (d.length * d.thickness)),
+            "u_mf_m_s": u_mf, "blasts": blasts}
+
+
 def table(rep) -> str:
     s = rep["settled_shares"]
     lines = ["| U (m/s) | dp (kPa) | dp / (W'/A) | rise (mm) | rate (mm/s) | top (m) | front + back | floor |",
@@ -216,13 +241,16 @@ def figure(out: Path, files) -> None:
         label = f"{rep['front_back']}, rho_p {rep['density']:g}"
         a1.plot(u, [r["dp_over_weight"] for r in rep["rows"]], "o-", label=label)
         a2.plot(u, [r["rise_mm"] for r in rep["rows"]], "o-", label=label)
-        for k, v in rep["u_mf_m_s"].items():
-            if k in ("wen_yu", "ergun_interior") and v:
-                a1.axvline(v, ls=":", color="grey")
+    wen_yu = rep["u_mf_m_s"]["wen_yu"]
+    for ax in (a1, a2):
+        ax.axvline(wen_yu, ls=":", color="grey", label="Wen-Yu u_mf")
+        for flow, ls in ((16, "--"), (20, "-.")):  # Table A2's and the text's blast spread over the full slot
+            ax.axvline(flow / 3600 / (FULL_LENGTH * rep["thickness_m"]), ls=ls, color="tab:red", lw=0.8,
+                       label=f"{flow} m3/h over the slot")
     a1.axhline(1.0, color="k", lw=0.8)
     a1.set(xlabel="superficial velocity U (m/s)", ylabel="bed Δp / (W'/A)", title="pressure drop over the weight")
     a2.set(xlabel="superficial velocity U (m/s)", ylabel="centre-of-mass rise (mm)", title="the bed's rise")
-    a1.legend()
+    a1.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
 
@@ -237,10 +265,14 @@ def main(argv) -> int:
     ap.add_argument("--stop-rise", type=float, default=2.0, help="stop once the bed has risen this many d [2]")
     ap.add_argument("--json", type=Path, help="write the rows and figures here")
     ap.add_argument("--figure", type=Path, help="draw the JSON files given instead of running")
+    ap.add_argument("--bed", type=Path, help="print the correlations of this settled run's bed instead of running")
     ap.add_argument("files", nargs="*")
     a = ap.parse_args(argv)
     if a.figure:
         figure(a.figure, a.files)
+        return 0
+    if a.bed:
+        print(json.dumps(full_bed_correlations(a.bed), indent=1))
         return 0
     velocities = [float(v) for v in a.velocities.split(",")]
     case = section_case(a.front_back, a.width, a.density, velocities, a.plateau)
@@ -252,7 +284,8 @@ def main(argv) -> int:
     print(f"{case.name}: {state.n_bodies} beads, bed {stats['bed_height_m']:.4f} m, solid fraction "
           f"{stats['solid_fraction_bulk']:.4f} (interior), {phi_mean:.4f} (mean); settle {settle_s:.0f} s",
           flush=True)
-    rep = {"case": case.name, "front_back": a.front_back, "width_m": a.width, "density": a.density,
+    rep = {"case": case.name, "front_back": a.front_back, "width_m": a.width, "thickness_m": case.domain.thickness,
+           "density": a.density,
            "beads": state.n_bodies, "plateau_s": a.plateau,
            "bed": {"height_m": stats["bed_height_m"], "solid_fraction_interior": stats["solid_fraction_bulk"],
                    "solid_fraction_mean": phi_mean, "top_m": surface(state)},
