@@ -18,7 +18,8 @@ pressure has it taken out) and the particles' ``positions``.
 
 Prints one JSON object per code: the inlet pressure (the floor's, median over the last half of the run or
 the window), Pa; the bed's height (99th percentile of y + r) and mean void fraction e = 1 - N V_p /
-(W T H); tuyere's largest sphere displacement over the run (mm); the interior gradient (least squares of the horizontally averaged pressure over the rows with
+(W T H); the mean gas fraction of the grid's cells in the bed's interior by layer through the thickness;
+tuyere's largest sphere displacement over the run (mm); the interior gradient (least squares of the horizontally averaged pressure over the rows with
 centres 15 mm above the floor to 15 mm below the surface), Pa/m; and beside it Ergun's and Eisfeld &
 Schnitzlein's gradients (`tuyere.similarity.eisfeld_schnitzlein_gradient`, Chem. Eng. Sci. 56 (2001)
 4321) at that e and U, the latter with the slot's hydraulic diameter (30.1 mm) and with none.
@@ -63,6 +64,14 @@ def interior_gradient(y, p, top) -> float:
     return float(-np.polyfit(y[sel], p[sel], 1)[0])
 
 
+def layers(z, y, eps, top) -> dict:
+    """The mean gas fraction of the cells in the bed's interior (centres MARGIN above the floor to MARGIN
+    under the surface) by layer through the thickness, keyed by the layer's centre z (mm)."""
+    sel = (y > MARGIN) & (y < top - MARGIN)
+    zs = np.round(z[sel], 7)
+    return {f"{1e3 * v:.2f}": float(eps[sel][zs == v].mean()) for v in np.unique(zs)}
+
+
 def bed_figures(position, radius) -> tuple[float, float]:
     top = float(np.percentile(position[:, 1] + radius, 99))
     solid = float((4.0 / 3.0 * np.pi * radius**3).sum() / (WIDTH * THICKNESS * top))
@@ -95,9 +104,11 @@ def tuyere_side(bed: Path, u: float, cells, mapping: str, t_end: float) -> dict:
     s = np.array(series)
     y = grid.centres()[1]
     p = gas.p.mean(axis=(0, 2))
+    _, yc, zc = np.meshgrid(*grid.centres(), indexing="ij")
     return {"code": "tuyere", "bed": str(bed), "cells": list(cells), "mapping": mapping, "velocity_m_s": u,
             "inlet_dp_pa": float(np.median(s[s[:, 0] >= 0.5 * t_end, 1])), "bed_height_m": top, "void_fraction": e,
             "gradient_pa_m": interior_gradient(y, p, top),
+            "void_fraction_layers": layers(zc.ravel(), yc.ravel(), gas.eps.ravel(), top),
             "moved_max_mm": float(1e3 * np.linalg.norm(state.position[np.argsort(state.ids)] - start, axis=1).max()),
             **correlations(u, e, case.gas.density, case.gas.viscosity)}
 
@@ -119,10 +130,13 @@ def dpmfoam_side(run: Path, window, rho_g: float, mu: float) -> dict:
     prow = np.array([p[ys == v].mean() for v in levels])
     pos = read_positions(last / "lagrangian" / "kinematicCloud" / "positions")
     top, e = bed_figures(pos, np.full(len(pos), D / 2))
-    u = float(np.median(np.abs(np.array([line.split() for line in _flow_lines(run)], float)[:, 2]))) / (WIDTH * THICKNESS)
+    # flowIn's columns: time, alphaPhi (the gas's volume flow, m3/s), phi
+    u = float(np.median(np.abs(np.array([line.split() for line in _flow_lines(run)], float)[:, 1]))) / (WIDTH * THICKNESS)
     return {"code": "DPMFoam", "run": str(run), "time_s": float(last.name) - start, "velocity_m_s": u,
             "inlet_dp_pa": float(np.median(s[inw, 1]) * rho_g), "bed_height_m": top, "void_fraction": e,
-            "gradient_pa_m": interior_gradient(levels, prow, top), **correlations(u, e, rho_g, mu)}
+            "gradient_pa_m": interior_gradient(levels, prow, top),
+            "void_fraction_layers": layers(c[:, 2], c[:, 1], _internal_field(last / "alpha.air"), top),
+            **correlations(u, e, rho_g, mu)}
 
 
 def _flow_lines(run: Path):

@@ -18,6 +18,9 @@
 #   INLET [side]      side: the square inlet on the left wall; floor: the whole floor is the
 #                     inlet (make_mesh.py --floor-inlet), VELOCITY then upwards
 #   OUTER [1], CORRECTORS [2]  PIMPLE's nOuterCorrectors and nCorrectors (fvSolution)
+#   UINTERP [cellPoint]  how the gas velocity is interpolated to a parcel (interpolationSchemes
+#                     U.air: cellPoint, the Goldschmidt tutorial's, blends in the no-slip walls'
+#                     zero point values; cell takes the parcel's cell's value)
 #   RESOLUTION [12]   collisionResolutionSteps: substeps per Hertz contact time
 #                     at the fastest sphere's speed (pair and wall models)
 #   STAGES ["mesh settle blast convert"]  which stages to run (a RUN_DIR
@@ -42,6 +45,7 @@ BED=${BED:-}
 INLET=${INLET:-side}
 OUTER=${OUTER:-1}
 CORRECTORS=${CORRECTORS:-2}
+UINTERP=${UINTERP:-cellPoint}
 SETTLE_WRITE=${SETTLE_WRITE:-$(awk -v s="$SETTLE" 'BEGIN{print (s < 0.05 ? s : 0.05)}')}
 
 # Debian's openfoam (v1912) puts its binaries on PATH; they only need to find
@@ -69,6 +73,7 @@ if has mesh; then
             --out "$run/constant/kinematicCloudPositions" | tee -a "$run/log.run"
     fi
     sed -i "s/collisionResolutionSteps [0-9]*;/collisionResolutionSteps $RESOLUTION;/" "$run/constant/kinematicCloudProperties"
+    sed -i -E "s/^( *U\.air +)[A-Za-z]+;/\1$UINTERP;/" "$run/constant/kinematicCloudProperties"  # foamDictionary reads the dot as a scope
     foamDictionary -entry PIMPLE.nOuterCorrectors -set "$OUTER" "$run/system/fvSolution" > /dev/null
     foamDictionary -entry PIMPLE.nCorrectors -set "$CORRECTORS" "$run/system/fvSolution" > /dev/null
     (cd "$run" && blockMesh > log.blockMesh 2>&1 && checkMesh > log.checkMesh 2>&1)
