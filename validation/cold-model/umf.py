@@ -235,15 +235,17 @@ def figure(out: Path, files) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    wen_yu = {}
     for f in files:
         rep = json.loads(Path(f).read_text())
         u = [r["u_m_s"] for r in rep["rows"]]
         label = f"{rep['front_back']}, rho_p {rep['density']:g}"
         a1.plot(u, [r["dp_over_weight"] for r in rep["rows"]], "o-", label=label)
         a2.plot(u, [r["rise_mm"] for r in rep["rows"]], "o-", label=label)
-    wen_yu = rep["u_mf_m_s"]["wen_yu"]
+        wen_yu[rep["density"]] = rep["u_mf_m_s"]["wen_yu"]
     for ax in (a1, a2):
-        ax.axvline(wen_yu, ls=":", color="grey", label="Wen-Yu u_mf")
+        for (density, v), ls in zip(sorted(wen_yu.items()), (":", (0, (1, 4)))):
+            ax.axvline(v, ls=ls, color="grey", label=f"Wen-Yu u_mf, rho_p {density:g}")
         for flow, ls in ((16, "--"), (20, "-.")):  # Table A2's and the text's blast spread over the full slot
             ax.axvline(flow / 3600 / (FULL_LENGTH * rep["thickness_m"]), ls=ls, color="tab:red", lw=0.8,
                        label=f"{flow} m3/h over the slot")
