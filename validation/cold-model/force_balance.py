@@ -25,7 +25,7 @@ snapshots of the same time; no springs there, so no wall shares).
 The gas force is evaluated with the gas state of the same instant (the force the particles feel in the
 next coupling step); it mirrors step 4 of `tuyere.coupling.stepper.CoupledStepper.advance` for spheres.
 
-Cost: a few seconds per checkpoint for the cold model's 43 000 beads.
+Cost: ~10 s for a 0.15 s run of the cold model's 43 000 beads (one checkpoint, five frames).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ settled as the preset's (`tuyere.runner.cached_settled_bed`, kept in the settled
 
 Air then enters through the whole floor (a floor inlet grid, as tests/test_coupling_bed.py builds
 one) at the superficial velocity of each plateau in turn (``--velocities``, each ``--plateau`` s
-long, 0.01 s ramps between them), the gas on the preset's 4.4 mm cells, laminar (the flow is uniform:
+long, default 0.08, 0.01 s ramps between them), the gas on the preset's 4.4 mm cells, laminar (the flow is uniform:
 k-epsilon has nothing to produce from but the walls), a fixed gas step of 50 DEM steps (6e-4 s). The
 run stops after the plateau at which the bed's centre of mass has risen by ``--stop-rise`` bead
 diameters (default 2) above the settled bed.
@@ -50,8 +50,8 @@ one or more such files. ``--bed RUN_DIR`` runs nothing: for a settled full bed (
 --settle-only``, any ``--set``) it prints the same u_mf correlations at that bed's solid fractions, the
 superficial velocities of Table A2's 16 m3/h and the text's 20 m3/h over the slot, and their ratios.
 
-Cost here (this 2-core machine shared with other runs, one numba thread): the settle ~3-6 min, each
-0.06 s plateau of the 8 750 beads ~1-2 min; a ladder of 12-16 plateaus 20-40 min.
+Cost here (2026-12-24, this 2-core machine shared with other runs at a load of 6-10, one numba thread):
+the settle 1-2 min, each 0.08 s plateau of the 8 750 beads 17-30 s, a ladder of 10-14 plateaus 3.5-6.5 min.
 """
 
 from __future__ import annotations
@@ -263,7 +263,7 @@ def main(argv) -> int:
     ap.add_argument("--width", type=float, default=0.0529, help="m [0.0529: 12 gas cells]")
     ap.add_argument("--density", type=float, default=1190.0, help="particle density, kg/m3 [the preset's 1190]")
     ap.add_argument("--velocities", default=DEFAULT_VELOCITIES, help="superficial velocities, m/s, comma-separated")
-    ap.add_argument("--plateau", type=float, default=0.06, help="s per velocity [0.06]")
+    ap.add_argument("--plateau", type=float, default=0.08, help="s per velocity [0.08]")
     ap.add_argument("--stop-rise", type=float, default=2.0, help="stop once the bed has risen this many d [2]")
     ap.add_argument("--json", type=Path, help="write the rows and figures here")
     ap.add_argument("--figure", type=Path, help="draw the JSON files given instead of running")

@@ -24,8 +24,8 @@ centres 15 mm above the floor to 15 mm below the surface), Pa/m; and beside it E
 Schnitzlein's gradients (`tuyere.similarity.eisfeld_schnitzlein_gradient`, Chem. Eng. Sci. 56 (2001)
 4321) at that e and U, the latter with the slot's hydraulic diameter (30.1 mm) and with none.
 
-Cost here: tuyere ~1-3 min (6000 spheres, 0.04 s); DPMFoam see run.sh (0.01 s settle + 0.04 s blast,
-~10-20 min on the 8.86 mm grid on this shared machine).
+Cost here (2026-12-24, shared machine, load 6-10): tuyere ~20 s (6000 spheres, 0.04 s, one numba thread);
+DPMFoam's run (0.01 s settle + 0.04 s blast) 2-4 min, this script's reading a second.
 """
 from __future__ import annotations
 
