@@ -1,6 +1,6 @@
 """The roof test: does a bed hold the experiment's void with no gas? (issue 25, step 1)
 
-Usage: python validation/cold-model/roof.py CASE BED.h5 OUT_DIR [--set KEY=VALUE ...] [--time T]
+Usage: python validation/cold-model/roof.py CASE BED.h5 OUT_DIR [--set KEY=VALUE ...] [--time T] [--resume]
 
 Cuts the measured void (105.1 x 120 mm, `carve_void.py`) out of the settled bed BED.h5 of CASE (a preset
 or a calibrated case file), then steps the carved bed for T s (default 0.5) with no blast
@@ -10,7 +10,8 @@ Prints, every 50 ms, the open area inside the cut (bins of two beads below a sol
 `cavity_history.py`), its share of the area at the first frame, its mean height above the tuyere axis and
 the mouth's open area, and the verdict: the roof HOLDS if the open area at T keeps at least half of its
 first frame's and the mouth stays open (at least a quarter of its first area), else it FALLS.
-Writes OUT_DIR/carved.h5, OUT_DIR/run (a run folder: snapshots, frames.png) and OUT_DIR/roof.json.
+--resume continues a stopped test from OUT_DIR/run's last checkpoint (`tuyere run --resume`), or only
+reads a finished one, and gives its verdict. Writes OUT_DIR/carved.h5, OUT_DIR/run (a run folder: snapshots, frames.png) and OUT_DIR/roof.json.
 Cost: the DEM of the bed for T s (43 000 spheres: ~15 min of one core per 0.5 s, measured 2026-12-24).
 """
 
@@ -43,6 +44,17 @@ def verdict(rows) -> dict:
             "rows": [[float(a), float(b), float(c), float(d)] for a, b, c, d in zip(t, area, height, mouth)]}
 
 
+def run_test(case_spec: str, out: Path, run: Path, n: int, end: float, sets: list[str]) -> None:
+    """Steps the carved bed OUT/carved.h5 of N particles for END s with no blast into the run folder RUN."""
+    args = [sys.executable, "-m", "tuyere", "run", case_spec, "--bed", str(out / "carved.h5"), "--out", str(run),
+            "--quiet", "--force", "--set", f"particles.count={n}", "--set", "blast.velocity=0",
+            "--set", f"time.end={end}", "--set", "time.frame_interval=0.01",
+            "--set", f"time.checkpoint_interval={end / 5}", "--set", f"morphology.window=[{end / 2}, {end}]"]
+    for s in sets:
+        args += ["--set", s]
+    subprocess.run(args, check=True)
+
+
 def main(argv: list[str]) -> None:
     case_spec, bed, out = argv[0], argv[1], Path(argv[2])
     rest = argv[3:]
@@ -53,16 +65,14 @@ def main(argv: list[str]) -> None:
     state = load_state(bed)
     centres = state.position if state.bodies is None else state.bodies.position
     keep = carve(case, centres, *VOID)
-    save_state(out / "carved.h5", carved_state(case, state, keep))
     n = int(keep.sum())
     run = out / "run"
-    args = [sys.executable, "-m", "tuyere", "run", case_spec, "--bed", str(out / "carved.h5"), "--out", str(run),
-            "--quiet", "--force", "--set", f"particles.count={n}", "--set", "blast.velocity=0",
-            "--set", f"time.end={end}", "--set", "time.frame_interval=0.01",
-            "--set", f"time.checkpoint_interval={end / 5}", "--set", f"morphology.window=[{end / 2}, {end}]"]
-    for s in sets:
-        args += ["--set", s]
-    subprocess.run(args, check=True)
+    if "--resume" in rest:
+        if json.loads((run / "summary.json").read_text()).get("stage") != "done":
+            subprocess.run([sys.executable, "-m", "tuyere", "run", "--resume", str(run), "--quiet"], check=True)
+    else:
+        save_state(out / "carved.h5", carved_state(case, state, keep))
+        run_test(case_spec, out, run, n, end, sets)
     rows = history(run, every=5)
     result = {"case": case_spec, "bed": str(bed), "overrides": sets, "kept": n, "removed": int((~keep).sum()),
               "time_s": end, **verdict(rows)}
