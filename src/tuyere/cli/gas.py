@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import click
 import numpy as np
 
 from tuyere.cli.options import emit, json_option, set_option
-from tuyere.errors import CaseError
+from tuyere.errors import CaseError, TuyereWarning
 
 
 def frozen_bed_void_fraction(grid, height: float, void_fraction: float = 0.4) -> np.ndarray:
@@ -25,19 +26,14 @@ def ergun_coefficient(case, e, cell_velocity) -> np.ndarray:
     return np.where(e < 0.8, beta, 0.0)
 
 
-@click.command("cfd")
-@click.option("--case", "case_name", default="paper-slot", show_default=True, help="Preset or case file.")
-@click.option("--steps", default=200, type=click.IntRange(min=1), show_default=True,
-              help="Timed gas steps (after 20 untimed warm-up steps).")
-@click.option("--bed-height", default=3.5, show_default=True, help="Top of the frozen bed (ε = 0.4), m.")
-@set_option
-@json_option
-def bench_cfd(case_name, steps, bed_height, overrides, as_json):
-    """Time the gas solver: frozen bed, full blast, steps at the largest stable dt."""
-    from tuyere.case import load_case
+def cfd_bench(case, steps: int, bed_height: float):
+    """Step the gas of ``case`` over a frozen bed: 20 untimed steps, then ``steps`` timed ones.
+
+    Returns the bench's figures (the fields of ``tuyere bench cfd``), the solver and the last state.
+    Raises `CaseError` for a bed height outside the domain.
+    """
     from tuyere.gas import GasGrid, GasSolver
 
-    case = load_case(case_name, overrides)
     if not 0 <= bed_height <= case.domain.height:
         raise CaseError(f"--bed-height {bed_height}: a height in [0, domain.height = {case.domain.height:g}] m expected")
     grid = GasGrid.from_case(case)
@@ -65,4 +61,47 @@ def bench_cfd(case_name, steps, bed_height, overrides, as_json):
         "wall_s_per_simulated_s": wall / sim, "simulated_s": sim,
         "pressure_drop_pa": solver.pressure_drop(state), "inlet_kg_s": m["inlet_kg_s"], "outlet_kg_s": m["outlet_kg_s"],
     }
+    return out, solver, state
+
+
+def floor_pressure(state) -> float:
+    """Pressure of the far-side floor cell (the last column, the floor row, the middle of z), Pa: the
+    bed's pressure drop away from the jet, where `tuyere.openfoam`'s probe reads the peer's."""
+    return float(state.p[-1, 0, state.p.shape[2] // 2])
+
+
+def with_peer(out: dict, case, solver, state, bed_height: float, directory=None) -> dict:
+    """``out`` with the peer's figures beside it (`tuyere.openfoam.peer_fields`) over the same
+    simulated window, or ``out`` unchanged and a warning when OpenFOAM is not installed."""
+    from tuyere import openfoam
+
+    missing = openfoam.missing_programs()
+    if missing:
+        warnings.warn(f"--peer: {', '.join(missing)} not found on PATH; the bench runs without its peer",
+                      TuyereWarning, stacklevel=2)
+        return out
+    end = state.time
+    peer = openfoam.peer_fields(case, bed_height=bed_height, start=end - out["simulated_s"], end=end,
+                                rate=out["wall_s_per_simulated_s"], directory=directory)
+    return {**out, "floor_pressure_pa": floor_pressure(state), **peer}
+
+
+@click.command("cfd")
+@click.option("--case", "case_name", default="paper-slot", show_default=True, help="Preset or case file.")
+@click.option("--steps", default=200, type=click.IntRange(min=1), show_default=True,
+              help="Timed gas steps (after 20 untimed warm-up steps).")
+@click.option("--bed-height", default=3.5, show_default=True, help="Top of the frozen bed (ε = 0.4), m.")
+@click.option("--peer", is_flag=True,
+              help="Then run OpenFOAM's pimpleFoam on the same case and window (tuyere.openfoam) and report "
+                   "its rate and speed_ratio (minutes); without OpenFOAM a warning and no peer fields.")
+@set_option
+@json_option
+def bench_cfd(case_name, steps, bed_height, peer, overrides, as_json):
+    """Time the gas solver: frozen bed, full blast, steps at the largest stable dt."""
+    from tuyere.case import load_case
+
+    case = load_case(case_name, overrides)
+    out, solver, state = cfd_bench(case, steps, bed_height)
+    if peer:
+        out = with_peer(out, case, solver, state, bed_height)
     emit(out, as_json)
