@@ -24,6 +24,7 @@ and Euler (tuyere's scheme), at Courant 1 on its superficial fluxes (``maxCo 1``
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -80,8 +81,6 @@ def missing_programs() -> list[str]:
 def _openfoam_env() -> dict:
     """The environment the programs run in: Debian's openfoam puts its binaries on PATH; they only need
     WM_PROJECT_DIR to find their etc/ (validation/dpmfoam/run.sh does the same)."""
-    import os
-
     env = dict(os.environ)
     env.setdefault("WM_PROJECT_DIR", "/usr/share/openfoam")
     return env
@@ -208,7 +207,7 @@ def _fields(u_in, k_in, eps_in, periodic, turbulent):
     return out
 
 
-def _dict(obj, body, location="system"):
+def _dict(obj, body):
     return _HEADER.format(cls="dictionary", obj=obj) + "\n" + body
 
 
@@ -429,11 +428,10 @@ def run_case(directory, *, start: float, rho: float) -> dict:
     if first is None or first == len(ends) - 1:
         raise SimulationError(f"pimpleFoam in {directory}: fewer than two steps after t = {start:g} s to time")
     (t0, w0), (t1, w1) = ends[first], ends[-1]
-    times = [t for t, _ in ends]
     pp = directory / "postProcessing"
     return {
         "wall_s": w1 - w0, "simulated_s": t1 - t0, "wall_s_per_simulated_s": (w1 - w0) / (t1 - t0),
-        "steps": len(ends) - 1 - first, "dt_s": (t1 - t0) / (len(ends) - 1 - first), "end_s": times[-1],
+        "steps": len(ends) - 1 - first, "dt_s": (t1 - t0) / (len(ends) - 1 - first),
         "pressure_drop_pa": rho * _last_value(pp / "inletPressure" / "0" / "surfaceFieldValue.dat"),
         "floor_pressure_pa": rho * _last_value(pp / "floorPressure" / "0" / "p"),
     }
@@ -443,6 +441,7 @@ def peer_bench(case, *, bed_height: float, start: float, end: float, directory=N
     """Write and run the peer case from 0 to ``end`` (s), timing from ``start`` (`run_case`).
 
     ``directory``: where the case goes (kept); default a temporary folder, removed after.
+    Returns `run_case`'s figures and `write_case`'s ``cells``, ``darcy_d_per_m2``, ``forchheimer_f_per_m``.
     Raises `CaseError` when OpenFOAM's programs are not on PATH (naming them).
     """
     import tempfile

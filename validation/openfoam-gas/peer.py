@@ -63,7 +63,7 @@ def bench(case_name, steps, bed_height, overrides, keep=None) -> dict:
 
     case = load_case(case_name, overrides)
     load_before = machine()["load_1_5_15"]
-    out, _, state = cfd_bench(case, steps, bed_height)
+    out, state = cfd_bench(case, steps, bed_height)
     peer = openfoam.peer_fields(case, bed_height=bed_height, start=state.time - out["simulated_s"], end=state.time,
                                 rate=out["wall_s_per_simulated_s"], directory=keep)
     return {**out, "floor_pressure_pa": floor_pressure(state), **peer,

@@ -29,7 +29,7 @@ def ergun_coefficient(case, e, cell_velocity) -> np.ndarray:
 def cfd_bench(case, steps: int, bed_height: float):
     """Step the gas of ``case`` over a frozen bed: 20 untimed steps, then ``steps`` timed ones.
 
-    Returns the bench's figures (the fields of ``tuyere bench cfd``), the solver and the last state.
+    Returns the bench's figures (the fields of ``tuyere bench cfd``) and the last state.
     Raises `CaseError` for a bed height outside the domain.
     """
     from tuyere.gas import GasGrid, GasSolver
@@ -61,7 +61,7 @@ def cfd_bench(case, steps: int, bed_height: float):
         "wall_s_per_simulated_s": wall / sim, "simulated_s": sim,
         "pressure_drop_pa": solver.pressure_drop(state), "inlet_kg_s": m["inlet_kg_s"], "outlet_kg_s": m["outlet_kg_s"],
     }
-    return out, solver, state
+    return out, state
 
 
 def floor_pressure(state) -> float:
@@ -70,7 +70,7 @@ def floor_pressure(state) -> float:
     return float(state.p[-1, 0, state.p.shape[2] // 2])
 
 
-def with_peer(out: dict, case, solver, state, bed_height: float, directory=None) -> dict:
+def with_peer(out: dict, case, state, bed_height: float, directory=None) -> dict:
     """``out`` with the peer's figures beside it (`tuyere.openfoam.peer_fields`) over the same
     simulated window, or ``out`` unchanged and a warning when OpenFOAM is not installed."""
     from tuyere import openfoam
@@ -101,7 +101,7 @@ def bench_cfd(case_name, steps, bed_height, peer, overrides, as_json):
     from tuyere.case import load_case
 
     case = load_case(case_name, overrides)
-    out, solver, state = cfd_bench(case, steps, bed_height)
+    out, state = cfd_bench(case, steps, bed_height)
     if peer:
-        out = with_peer(out, case, solver, state, bed_height)
+        out = with_peer(out, case, state, bed_height)
     emit(out, as_json)
