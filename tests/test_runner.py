@@ -84,6 +84,7 @@ def test_blast_resume_and_export(tmp_path, capsys, monkeypatch):
     assert len(list_snapshots(out)) == 4 and len(list_snapshots(out, "g")) == 4
     assert s["momentum_to_gas_Ns"] == pytest.approx([-m for m in s["momentum_to_particles_Ns"]], rel=1e-9)
     assert (out / "morphology" / "morphology.json").is_file() and (out / "frames.png").is_file()
+    assert s["movie"]["frames"] == 4 and (out / s["movie"]["path"]).is_file()  # the resumed run's movie
     main(["export", "vtk", str(out)])
     assert (out / "vtk" / "particles.pvd").is_file() and (out / "vtk" / "gas.pvd").is_file()
     assert len(list((out / "vtk").glob("gas_*.vtr"))) == 4
@@ -143,9 +144,10 @@ def test_a_zero_blast_from_a_still_bed_steps_the_gas_once_a_frame(tmp_path, monk
     monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "run"
     main(["run", "tiny", "--out", str(out), "--quiet", *SMALL, "--set", "blast.velocity=0",
-          "--set", "time.end=0.04", "--set", "morphology.window=[0, 0.04]"])
+          "--set", "time.end=0.04", "--set", "morphology.window=[0, 0.04]", "--no-movie"])
     s = json.loads((out / "summary.json").read_text())
     assert s["stage"] == "done" and s["simulated_s"] == pytest.approx(0.04)
+    assert "movie" not in s and not list(out.glob("movie.*"))
     assert s["coupling_steps"] >= s["frames"] - 1
     assert max(abs(dp) for _, dp in s["bed_pressure_drop_pa"]) < 50.0
 

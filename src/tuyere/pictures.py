@@ -51,20 +51,28 @@ def bed_picture(path: str | Path, position: np.ndarray, radius: np.ndarray, case
     return _save(fig, path)
 
 
+def draw_snapshot(ax, snapshot: dict, case, view, **colours):
+    """A particle snapshot drawn into ``ax`` as the morphology renders it (`render_snapshot`: discs seen
+    along z, the tuyere and the walls in grey), in metres over the case's view; ``colours`` go to
+    `render_frame` (``colors``: one RGB uint8 per sphere). Returns the image artist."""
+    from tuyere.morphology.render import render_snapshot
+
+    return ax.imshow(render_snapshot(snapshot, case, view=view, **colours), extent=(view.x0, view.x1, view.y0, view.y1))
+
+
 def frame_strip(path: str | Path, run_dir: str | Path, case, *, n: int = 6) -> Path:
     """``n`` rendered frames of a run, evenly spaced in time, side by side; PNG at ``path``."""
     from tuyere.io.snapshots import list_snapshots, read_particle_snapshot
-    from tuyere.morphology.render import View, render_snapshot
+    from tuyere.morphology.render import View
 
     snaps = list_snapshots(run_dir)
     picks = [snaps[int(round(i))] for i in np.linspace(0, len(snaps) - 1, min(n, len(snaps)))]
     view = View.from_case(case)
     fig, axes = plt.subplots(1, len(picks), figsize=(2.6 * len(picks), 2.6 * view.height / view.width + 0.5),
                              dpi=150, squeeze=False)
-    extent = (view.x0, view.x1, view.y0, view.y1)
     for ax, p in zip(axes[0], picks):
         snap = read_particle_snapshot(p)
-        ax.imshow(render_snapshot(snap, case, view=view), extent=extent)
+        draw_snapshot(ax, snap, case, view)
         ax.set_title(f"t = {snap['time']:.2f} s", fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])

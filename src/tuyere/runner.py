@@ -264,8 +264,9 @@ def settle_one(case: Case, path: str | Path) -> None:
         produced.replace(path)
 
 
-def resume(run_dir: str | Path, *, quiet: bool = False) -> dict:
-    """Continue a run from its last checkpoint; returns the summary."""
+def resume(run_dir: str | Path, *, quiet: bool = False, movie: bool = False) -> dict:
+    """Continue a run from its last checkpoint; returns the summary. ``movie``: a blast ends with its
+    movie (`blast_case`)."""
     run_dir = Path(run_dir)
     if not RunDir(run_dir).is_run():
         raise CaseError(f"{run_dir}: not a tuyere run (no summary.json); --resume takes a run directory")
@@ -275,7 +276,7 @@ def resume(run_dir: str | Path, *, quiet: bool = False) -> dict:
     if stage == "done" or (stage == "settled" and mode == "settle-only"):
         raise CaseError(f"{run_dir}: the run is already complete (stage '{stage}')")
     if mode == "blast":
-        return blast_case(case, run_dir, summary.get("settled_bed"), resume=True, quiet=quiet)
+        return blast_case(case, run_dir, summary.get("settled_bed"), resume=True, quiet=quiet, movie=movie)
     ckpt = run_dir / SETTLE_CHECKPOINT
     state = load_case_state(case, ckpt) if ckpt.is_file() else None
     rundir.log(run_dir, f"resuming from {'checkpoint at t = %.4f s' % state.time if state else 'the start'}")
@@ -338,12 +339,14 @@ def load_bed(case: Case, path: str | Path):
 
 
 def blast_case(case: Case, run_dir: str | Path, settled_path: str | Path | None = None, *,
-               resume: bool = False, quiet: bool = False) -> dict:
+               resume: bool = False, quiet: bool = False, movie: bool = False) -> dict:
     """The coupled blast of ``case`` in ``run_dir`` from a settled bed, then the void morphology.
 
     ``settled_path``: a settled bed file (`save_state`); default the cached
     bed of the case (settled once if absent). ``resume``: continue from the
-    run's last checkpoint. Returns the run's summary (stage ``done``).
+    run's last checkpoint. ``movie``: then the movie of the snapshots
+    (`tuyere.movie.write_movie`; one the run may not overwrite is a warning).
+    Returns the run's summary (stage ``done``).
 
     Holds the run's lock; a cache that cannot be written is skipped (the bed
     is then settled into ``run_dir/settle``).
@@ -352,10 +355,10 @@ def blast_case(case: Case, run_dir: str | Path, settled_path: str | Path | None 
     if not RunDir(run_dir).case_file.is_file():
         start_run(case, run_dir, mode="blast")
     with rundir.lock(run_dir), _keeps_checkpoint(run_dir):
-        return _blast(case, run_dir, settled_path, resume=resume, quiet=quiet)
+        return _blast(case, run_dir, settled_path, resume=resume, quiet=quiet, movie=movie)
 
 
-def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool) -> dict:
+def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool, movie: bool) -> dict:
     from tuyere.blast import BlastRun
     from tuyere.particles import bed_statistics
 
@@ -390,6 +393,13 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
     morph_run(run_dir)
     if case.blast.schedule is not None:
         morph_plateaus(run_dir)
+    if movie:
+        from tuyere.movie import write_movie
+
+        try:
+            write_movie(run_dir, case)
+        except CaseError as err:
+            warnings.warn(f"no movie: {err}", TuyereWarning, stacklevel=2)
     summary = RunDir(run_dir).summary()
     pictures = [str(strip)] + summary.get("morphology_figures", [])
     return rundir.update_summary(run_dir, stage="done", pictures=pictures,

@@ -50,6 +50,10 @@ def _register():
     from tuyere.cli import shapes
 
     cli.add_command(shapes.shapes)
+    from tuyere.cli import movie
+
+    cli.add_command(movie.movie)
+    bench.add_command(movie.bench_movie)
 
 
 _register()

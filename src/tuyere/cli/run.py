@@ -24,9 +24,10 @@ from tuyere.cli.options import emit, force_option, json_option, quiet_option, se
 @click.option("--bed", type=click.Path(dir_okay=False), metavar="FILE",
               help="Blast from this settled bed (e.g. a sweep's settled/settled.h5) instead of the case's own.")
 @click.option("--resume", "resume_dir", type=click.Path(file_okay=False), help="Continue the run in this directory from its last checkpoint.")
+@click.option("--no-movie", is_flag=True, help="Do not render the blast's movie at the end (tuyere movie RUN does).")
 @quiet_option
 @json_option
-def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_json):
+def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, quiet, as_json):
     """Run CASE (a preset name or a .toml file) into a run directory.
 
     Settles the bed (or reuses the cached settled bed of the same particles
@@ -34,12 +35,13 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
     and measures the void. --settle-only stops after settling (a bed that
     came to rest goes into the cache for later runs of the case). --bed blasts
     a bed settled before, e.g. to change the contact or the gas on the same
-    packing.
+    packing. A blast ends with its movie (RUN/movie.mp4, `tuyere movie`)
+    unless --no-movie is given.
     """
     if resume_dir:
         if case or bed:
             raise CaseError("--resume DIR takes no CASE or --bed: the run directory holds its case and bed")
-        summary = runner.resume(resume_dir, quiet=quiet)
+        summary = runner.resume(resume_dir, quiet=quiet, movie=not no_movie)
         run_dir = Path(resume_dir)
     else:
         if not case:
@@ -60,7 +62,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, quiet, as_jso
         if settle_only:
             _, summary = runner.settle_bed(c, run_dir, quiet=quiet)
         else:
-            summary = runner.blast_case(c, run_dir, bed, quiet=quiet)
+            summary = runner.blast_case(c, run_dir, bed, quiet=quiet, movie=not no_movie)
     _report(summary, run_dir, as_json)
 
 
@@ -82,6 +84,8 @@ def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True) -
         click.echo("warning: the bed did not come to rest within settle.max_time", err=True)
     for p in summary.get("pictures", []):
         click.echo(f"picture: {p}")
+    if summary.get("movie"):
+        click.echo(f"movie: {summary['movie']['path']}")
     click.echo(f"summary: {run_dir / 'summary.json'}")
 
 
@@ -104,7 +108,7 @@ def demo(out, quiet):
     bed = runner.cached_settled_bed(c, quiet=quiet, fallback=RunDir(run_dir).settle_dir)
     c = demo_case(bed_statistics(bed, c)["bed_height_m"])  # the view framed above the settled surface
     RunDir(run_dir).write_case(c)
-    summary = runner.blast_case(c, run_dir, quiet=quiet)
+    summary = runner.blast_case(c, run_dir, quiet=quiet, movie=True)
     _report(summary, run_dir, False, void=False)
     for line in demo_lines(summary, raceway_closure(run_dir)):
         click.echo(line)

@@ -63,3 +63,15 @@ def gas_fields_between(run_dir: str | Path, t0: float, t1: float, names=("u", "e
             t = float(f.attrs["time"])
             if t0 - 1e-9 <= t <= t1 + 1e-9:
                 yield t, {k: f[k][...] for k in names}, np.array(f.attrs["spacing"], float)
+
+
+def read_gas_fields(path: str | Path, names=("u",)) -> tuple[float, dict, np.ndarray, np.ndarray]:
+    """``(time, {name: array}, spacing, origin)`` of one gas snapshot: its datasets ``names`` (cell-centred,
+    `write_gas_snapshot`), the cell sides and the grid's corner (m); `CaseError` naming the file when it
+    cannot be read."""
+    try:
+        with h5py.File(path, "r") as f:
+            return (float(f.attrs["time"]), {k: f[k][...] for k in names}, np.array(f.attrs["spacing"], float),
+                    np.array(f.attrs["origin"], float))
+    except (OSError, KeyError) as err:
+        raise CaseError(f"{path}: not a readable gas snapshot ({err})") from None

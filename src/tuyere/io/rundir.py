@@ -13,6 +13,9 @@ from `RunDir` and `SweepDir`. A run directory holds::
     gas/g_NNNNNN.h5         gas fields at the same times
     morphology/        the void (`tuyere.morphology`)
     morphology/plateau-NN/  the void of plateau NN (1, 2, ...) of a scheduled blast (`tuyere.schedule`)
+    movie.mp4          every particle snapshot as a frame (`tuyere.movie`); movie.gif where no encoder is found
+    .movie-XXXX/       the movie's PNG frames while they are rendered (removed after)
+    history.png, history.json   the bed's history: pressure drop, kinetic energy (`tuyere.history`)
     log.txt            what the run did
     lock               the process writing into it
 
@@ -57,6 +60,12 @@ SETTLE_DIR = "settle"
 SNAPSHOT_DIR = "snapshots"
 GAS_DIR = "gas"
 MORPHOLOGY_DIR = "morphology"
+#: the movie by its container: MP4 (H.264), or the GIF of the fallback (`tuyere.movie`)
+MOVIE = {"mp4": "movie.mp4", "gif": "movie.gif"}
+#: the prefix of the movie's temporary frame folder inside the run folder
+MOVIE_FRAMES_PREFIX = ".movie-"
+HISTORY = "history.png"
+HISTORY_DATA = "history.json"
 #: the stages a run's summary.json names, in order; ``failed`` from any of them
 STAGES = ("created", "settling", "settled", "blasting", "blasted", "done", "failed")
 _UMASK = os.umask(0)
@@ -527,6 +536,18 @@ class RunDir:
     def plateau_morphology_dir(self, number: int) -> Path:
         """The void of plateau ``number`` (1, 2, ...) of a scheduled blast: ``morphology/plateau-NN``."""
         return self.morphology_dir / f"plateau-{number:02d}"
+
+    def movie(self, container: str) -> Path:
+        """The run's movie in ``container`` (a key of `MOVIE`: ``mp4`` or ``gif``)."""
+        return self.path / MOVIE[container]
+
+    @property
+    def history(self) -> Path:
+        return self.path / HISTORY
+
+    @property
+    def history_data(self) -> Path:
+        return self.path / HISTORY_DATA
 
     @property
     def last_good_gas(self) -> Path:

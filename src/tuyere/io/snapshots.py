@@ -69,6 +69,13 @@ def read_particle_snapshot(path: str | Path) -> dict:
     return out
 
 
+def gas_snapshot_of(particle_path: str | Path) -> Path:
+    """The gas snapshot written with the particle snapshot ``particle_path`` (``p_NNNNNN`` -> ``g_NNNNNN``);
+    it may be absent."""
+    particle_path = Path(particle_path)
+    return particle_path.parent.parent / GAS_DIR / f"g_{particle_path.stem[2:]}.h5"
+
+
 def list_snapshots(run_dir: str | Path, kind: str = "p") -> list[Path]:
     """Snapshot files of a run, in time order."""
     folder = Path(run_dir) / (SNAPSHOT_DIR if kind == "p" else GAS_DIR)
