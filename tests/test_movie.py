@@ -147,3 +147,47 @@ def test_gas_arrows_average_over_z_or_take_one_layer():
     assert np.allclose(centre, np.round(centre)) and step == pytest.approx(0.02)
     _, _, ux, uy, _ = gas_arrows(u, spacing, origin, view, z=0.03)
     assert np.all(ux == 3.0) and np.all(uy == 4.0)
+
+
+# ---------------------------------------------------------------- the bed's history
+
+def test_history_matches_the_summary(blasted):
+    """history.json, written at the end of the blast, holds summary.json's [t, dp] pairs as they are,
+    the bed's weight per area rho_p phi g H from its bed figures, one kinetic energy per snapshot at the
+    snapshot's time, the morphology window and the stable start."""
+    from tuyere.constants import STANDARD_GRAVITY
+    from tuyere.io.snapshots import read_particle_snapshot
+
+    s = json.loads((blasted / "summary.json").read_text())
+    h = json.loads((blasted / "history.json").read_text())
+    assert [[t, dp] for t, dp in zip(h["time_s"], h["bed_pressure_drop_pa"])] == s["bed_pressure_drop_pa"]
+    case = load_case(blasted / "case.toml", force=True)
+    assert h["bed_weight_per_area_pa"] == pytest.approx(
+        case.particles.density * s["solid_fraction_bulk"] * STANDARD_GRAVITY * s["bed_height_m"], rel=1e-12)
+    snaps = list_snapshots(blasted)
+    assert h["kinetic_energy_time_s"] == [read_particle_snapshot(p)["time"] for p in snaps]
+    assert len(h["kinetic_energy_j"]) == len(snaps) and all(e >= 0 for e in h["kinetic_energy_j"])
+    assert h["morphology_window_s"] == [0.0, 0.1] and h["stable_from_s"] == s.get("void_stable_from_s")
+    with Image.open(blasted / "history.png") as im:
+        assert im.format == "PNG"
+    assert str(blasted / "history.png") in s["pictures"]
+
+
+def test_kinetic_energy_of_spheres_and_of_clumps():
+    """1/2 m v^2 by hand: spheres of r = 10 mm at 1 and 2 m/s, rho 1000 kg/m^3, give
+    1/2 * 1000 * (4/3) pi 1e-6 * (1 + 4) J; a clump is counted once, by its volume and centre velocity
+    (its two overlapping sub-spheres ignored): 1/2 * 1000 * 2e-6 * 9 J."""
+    from tuyere.history import kinetic_energy
+
+    spheres = {"radius": np.array([0.01, 0.01]), "velocity": np.array([[1.0, 0, 0], [0, 2.0, 0]])}
+    assert kinetic_energy(spheres, 1000.0) == pytest.approx(0.5 * 1000 * 4 / 3 * np.pi * 1e-6 * 5, rel=1e-12)
+    clump = {**spheres, "bodies": {"volume": np.array([2e-6]), "velocity": np.array([[0, 0, 3.0]])}}
+    assert kinetic_energy(clump, 1000.0) == pytest.approx(0.5 * 1000 * 2e-6 * 9, rel=1e-12)
+
+
+def test_bed_weight_per_area():
+    """rho_p phi g H: 1000 kg/m^3 at phi = 0.6 over 0.5 m is 2943 Pa (g = 9.81 m/s^2); None without phi or H."""
+    from tuyere.history import bed_weight_per_area
+
+    assert bed_weight_per_area(1000.0, 0.6, 0.5) == pytest.approx(2943.0, rel=1e-12)
+    assert bed_weight_per_area(1000.0, None, 0.5) is None and bed_weight_per_area(1000.0, 0.6, None) is None

@@ -75,9 +75,15 @@ def speed_scale(paths) -> float:
     return max(top, 1e-3)
 
 
+#: the frame's margins around the view, px: left, right (the colour bar), bottom, top (the time)
+MARGINS_PX = (70, 120, 50, 30)
+
+
 def frame_size(view) -> tuple[int, int]:
-    """(width, height) of a frame, px, both even: the view at `WIDTH_PX` wide, a strip for the title."""
-    height = 0.78 * WIDTH_PX * view.height / view.width + 70
+    """(width, height) of a frame, px, both even: `WIDTH_PX` wide, the view in it at its own aspect
+    within `MARGINS_PX`."""
+    left, right, bottom, top = MARGINS_PX
+    height = (WIDTH_PX - left - right) * view.height / view.width + bottom + top
     return WIDTH_PX, 2 * int(math.ceil(height / 2))
 
 
@@ -124,23 +130,25 @@ def draw_frame(path, snapshot: dict, case, view, *, vmax: float, gas=None, z: fl
     speed = np.linalg.norm(snapshot["velocity"], axis=1)
     colours = (255 * cmap(norm(speed))[:, :3]).round().astype(np.uint8)
     w, h = frame_size(view)
-    fig, ax = plt.subplots(figsize=(w / DPI, h / DPI), dpi=DPI, layout="constrained")
+    left, right, bottom, top = MARGINS_PX
+    fig = plt.figure(figsize=(w / DPI, h / DPI), dpi=DPI)  # a fixed layout: one draw a frame
+    ax = fig.add_axes((left / w, bottom / h, (w - left - right) / w, (h - bottom - top) / h))
+    cax = fig.add_axes(((w - right + 15) / w, bottom / h, 18 / w, (h - bottom - top) / h))
     draw_snapshot(ax, snapshot, case, view, colors=colours)
     if gas is not None:
         x, y, ux, uy, spacing = gas_arrows(*gas, view, z=z)
         ref = reference_speed(case)
         q = ax.quiver(x, y, ux, uy, angles="xy", scale_units="xy", scale=ref / spacing, color="tab:red",
                       width=0.0025, zorder=4)
-        ax.quiverkey(q, 0.98, 1.025, ref, f"gas {ref:g} m/s", labelpos="W", coordinates="axes",
+        ax.quiverkey(q, 0.98, 1.015, ref, f"gas {ref:g} m/s", labelpos="W", coordinates="axes",
                      fontproperties={"size": 8})
     ax.set_xlim(view.x0, view.x1)
     ax.set_ylim(view.y0, view.y1)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(f"{case.name}: t = {snapshot['time']:.3f} s", fontsize=10, loc="left")
-    fig.colorbar(ScalarMappable(norm, cmap), ax=ax, label="particle speed (m/s)", extend="max", fraction=0.04,
-                 pad=0.02)
-    fig.savefig(path, format="png", dpi=DPI)
+    fig.colorbar(ScalarMappable(norm, cmap), cax=cax, label="particle speed (m/s)", extend="max")
+    fig.savefig(path, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})  # a temporary file: fast
     plt.close(fig)
     return Path(path)
 
@@ -205,8 +213,9 @@ def encoder() -> str:
 def encode(frames, path, *, container: str, fps: float = FPS) -> Path:
     """The PNG ``frames`` (all of one size), in order, as a movie at ``path`` (atomically).
 
-    ``mp4``: matplotlib's `FFMpegWriter` (H.264, yuv420p), fed each frame through a figure that holds
-    it pixel for pixel (`Figure.figimage`); ``gif``: Pillow, each frame for 1/``fps`` s, looping.
+    ``mp4``: matplotlib's `FFMpegWriter` (H.264, yuv420p), fed each frame through a figure of the
+    frame's size that holds it pixel for pixel (`Figure.figimage` of its RGBA pixels at 1 dpi: the
+    writer's frame is then exactly w x h px); ``gif``: Pillow, each frame for 1/``fps`` s, looping.
     """
     from PIL import Image
 
@@ -219,17 +228,20 @@ def encode(frames, path, *, container: str, fps: float = FPS) -> Path:
             return Path(path)
         from matplotlib.animation import FFMpegWriter
 
-        first = np.asarray(Image.open(frames[0]).convert("RGB"))
-        h, w = first.shape[:2]
-        fig = plt.figure(figsize=(w / DPI, h / DPI), dpi=DPI)
+        def rgba(f):
+            with Image.open(f) as im:
+                return np.asarray(im.convert("RGBA"))
+
+        first = rgba(frames[0])
+        fig = plt.figure(figsize=(first.shape[1], first.shape[0]), dpi=1)
         image = fig.figimage(first)
         writer = FFMpegWriter(fps=fps, codec="h264", extra_args=["-f", "mp4"])
         try:
-            with writer.saving(fig, str(tmp), DPI):
+            with writer.saving(fig, str(tmp), 1):
                 for f in frames:
-                    image.set_data(np.asarray(Image.open(f).convert("RGB")))
+                    image.set_data(rgba(f))
                     writer.grab_frame()
-        except (OSError, RuntimeError) as err:  # matplotlib's CalledProcessError is a subclass of neither
+        except (OSError, RuntimeError) as err:  # ffmpeg gone or failed (matplotlib's CalledProcessError)
             raise rundir.write_error(path, err) from None
         finally:
             plt.close(fig)

@@ -393,6 +393,9 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
     morph_run(run_dir)
     if case.blast.schedule is not None:
         morph_plateaus(run_dir)
+    from tuyere.history import write_history
+
+    history = write_history(run_dir, case)
     if movie:
         from tuyere.movie import write_movie
 
@@ -401,7 +404,7 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
         except CaseError as err:
             warnings.warn(f"no movie: {err}", TuyereWarning, stacklevel=2)
     summary = RunDir(run_dir).summary()
-    pictures = [str(strip)] + summary.get("morphology_figures", [])
+    pictures = [str(strip), str(history[1])] + summary.get("morphology_figures", [])
     return rundir.update_summary(run_dir, stage="done", pictures=pictures,
                                  wall_time_s=summary.get("settle_wall_time_s", 0.0) + fields["blast_wall_time_s"])
 

@@ -224,7 +224,7 @@ def cold_model_record(run_dir) -> dict:
     """
     from tuyere.case import load_case
     from tuyere.errors import CaseError
-    from tuyere.constants import STANDARD_GRAVITY
+    from tuyere.history import bed_weight_per_area
 
     run_dir = Path(run_dir)
     run = RunDir(run_dir)
@@ -241,7 +241,7 @@ def cold_model_record(run_dir) -> dict:
     return {**row, "source": str(run_dir.resolve()), "window_s": [t0, t1], "frames": s.get("void_frames"),
             "bed_height_m": height, "solid_fraction_bulk": phi, "blast_wall_time_s": s.get("blast_wall_time_s"),
             "bed_pressure_drop_median_pa": float(median(drops)) if drops else None,
-            "bed_weight_per_area_pa": (case.particles.density * phi * STANDARD_GRAVITY * height) if phi and height else None}
+            "bed_weight_per_area_pa": bed_weight_per_area(case.particles.density, phi, height)}
 
 
 def _section_cold_model(sweep_dir: Path, rows: list[dict]) -> str:

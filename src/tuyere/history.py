@@ -1,0 +1,100 @@
+"""The bed's history over a blast: ``RUN/history.png`` and its data, ``RUN/history.json``.
+
+Whether the run reached the stable stage that the morphology window assumes, at a glance:
+
+- the bed pressure drop against time (summary.json's ``bed_pressure_drop_pa``, [t, Δp] pairs, one per
+  frame), with the bed's weight per area (`bed_weight_per_area`), the pressure drop that would carry it;
+- the particles' translational kinetic energy (`kinetic_energy`) of each stored snapshot;
+- the morphology window, and ``void_stable_from_s`` where the summary has it (the earliest start from
+  which every window of the same length gives the same void, `tuyere.morphology.uncertainty.stable_from`).
+
+The void's area and depth per frame are not drawn: the morphology stores the void of the window (and
+of the stability windows), not of each frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from tuyere.constants import STANDARD_GRAVITY
+from tuyere.io.rundir import RunDir, atomic_path, write_json_atomic
+
+
+def bed_weight_per_area(density: float, solid_fraction: float | None, height: float | None) -> float | None:
+    """The bed's weight per unit floor area, Pa: ρ_p φ g H (ρ_p kg/m³, φ the bulk solid fraction, H the bed
+    height, m); None without φ or H."""
+    if not solid_fraction or not height:
+        return None
+    return float(density * solid_fraction * STANDARD_GRAVITY * height)
+
+
+def kinetic_energy(snapshot: dict, density: float) -> float:
+    """Translational kinetic energy of a particle snapshot, J: Σ ½ m |v|², m = ρ_p (4/3) π r³ of each sphere,
+    or ρ_p V of each clump (its ``bodies``: the sub-spheres overlap). Rotation is not stored in a snapshot."""
+    if "bodies" in snapshot:
+        mass, v = density * snapshot["bodies"]["volume"], snapshot["bodies"]["velocity"]
+    else:
+        mass, v = density * (4.0 / 3.0) * np.pi * snapshot["radius"] ** 3, snapshot["velocity"]
+    return float(0.5 * np.sum(mass * np.einsum("ij,ij->i", v, v)))
+
+
+def run_history(run_dir, case=None) -> dict:
+    """The history of a run folder as the JSON object of ``history.json`` (SI units in the keys)."""
+    from tuyere.io.snapshots import list_snapshots, read_particle_snapshot
+
+    run = RunDir(run_dir)
+    case = case if case is not None else run.case()
+    s = run.summary()
+    drops = s.get("bed_pressure_drop_pa") or []
+    times, energies = [], []
+    for p in list_snapshots(run_dir):
+        snap = read_particle_snapshot(p)
+        times.append(snap["time"])
+        energies.append(kinetic_energy(snap, case.particles.density))
+    return {"time_s": [float(t) for t, _ in drops], "bed_pressure_drop_pa": [float(dp) for _, dp in drops],
+            "bed_weight_per_area_pa": bed_weight_per_area(case.particles.density, s.get("solid_fraction_bulk"),
+                                                          s.get("bed_height_m")),
+            "kinetic_energy_time_s": times, "kinetic_energy_j": energies,
+            "morphology_window_s": [float(v) for v in case.morphology.window],
+            "stable_from_s": s.get("void_stable_from_s")}
+
+
+def history_figure(path, h: dict, title: str = "") -> Path:
+    """``run_history``'s data as two panels against time, PNG at ``path`` (atomically)."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.2), dpi=150, sharex=True)
+    top.plot(h["time_s"], h["bed_pressure_drop_pa"], ".-", color="tab:blue", label="bed pressure drop")
+    if h["bed_weight_per_area_pa"] is not None:
+        top.axhline(h["bed_weight_per_area_pa"], color="0.3", ls="--",
+                    label=f"bed weight per area ({h['bed_weight_per_area_pa']:.0f} Pa)")
+    top.set_ylabel("Δp (Pa)")
+    bottom.plot(h["kinetic_energy_time_s"], h["kinetic_energy_j"], ".-", color="tab:orange")
+    bottom.set_ylabel("kinetic energy (J)")
+    bottom.set_xlabel("t (s)")
+    for ax in (top, bottom):
+        ax.axvspan(*h["morphology_window_s"], color="0.9", zorder=0,
+                   label="morphology window" if ax is top else None)
+        if h["stable_from_s"] is not None:
+            ax.axvline(h["stable_from_s"], color="tab:green", ls=":",
+                       label=f"stable from {h['stable_from_s']:g} s" if ax is top else None)
+    top.legend(fontsize=7, loc="best")
+    top.set_title(title, fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def write_history(run_dir, case=None) -> list[Path]:
+    """``history.json`` and ``history.png`` of a run folder; returns their paths."""
+    run = RunDir(run_dir)
+    case = case if case is not None else run.case()
+    h = run_history(run_dir, case)
+    write_json_atomic(run.history_data, h)
+    return [run.history_data, history_figure(run.history, h, f"{case.name}: the bed's history")]
