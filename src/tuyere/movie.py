@@ -53,8 +53,10 @@ DPI = 100
 SPEED_PERCENTILE = 99.0
 #: at most this many arrows across the view
 ARROWS_ACROSS = 24
-#: frames a worker process is given at the least (a process costs ~2 s to start: imports, kernels)
-MIN_FRAMES_PER_WORKER = 24
+#: frames a worker process is given at the least: a spawned process takes ~3 s to start (imports, the
+#: kernel) against ~0.1 s a frame, so a second one pays from ~60 frames (the 51 of `tuyere demo` render
+#: in the calling process alone)
+MIN_FRAMES_PER_WORKER = 64
 CMAP = "viridis"
 
 
@@ -309,6 +311,7 @@ def write_movie(run_dir, case=None, *, out=None, workers: int | None = None, fps
         if out is None:
             run.update(movie={"path": str(path), "sha256": rundir.file_sha256(path), "frames": len(frames),
                               "container": container, "fps": fps})
-            run.log(f"movie: {len(frames)} frames, {path.name}, rendered in {t1 - t0:.1f} s on {workers} workers")
+            run.log(f"movie: {len(frames)} frames, {path.name}, rendered in {t1 - t0:.1f} s on {workers} workers, "
+                    f"encoded in {t2 - t1:.1f} s")
     return {"path": str(path), "frames": len(frames), "container": container, "workers": workers,
             "render_s": t1 - t0, "encode_s": t2 - t1}

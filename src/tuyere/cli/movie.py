@@ -11,7 +11,7 @@ import click
 from tuyere.cli.options import emit, json_option
 
 workers_option = click.option("--workers", type=click.IntRange(min=1), default=None,
-                              help="Processes rendering the frames [the usable cores, at most one per 24 frames].")
+                              help="Processes rendering the frames [the usable cores, at most one per 64 frames].")
 z_option = click.option("--z", "z", type=float, default=None, metavar="M",
                         help="The gas arrows on the cell layer holding this z (m) [averaged over the thickness].")
 
