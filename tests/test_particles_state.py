@@ -113,6 +113,23 @@ def test_chunked_calls_threads_and_list_growth_do_not_change_the_run(small_bed):
     _assert_same(one, ref)
 
 
+def test_a_state_rechunked_keeps_its_contacts_and_its_physics_to_round_off(small_bed):
+    """`with_chunks` changes only the order of the force sums: rebuilt from the same state in C or C + 2
+    chunks, the same pairs; 400 steps later the positions within 1e-9 of a sphere radius of each other (the
+    sums' rounding, ~1e-16 relative a step, grown by a bed's chaos over 400 steps stays decades below)."""
+    case, system, st0 = small_bed
+    c = st0.chunk.shape[0] - 1
+    same, other = st0.with_chunks(c), st0.with_chunks(c + 2)
+    assert other.chunk.shape == (c + 3,) and not other.list_built
+    system.prepare(same)
+    system.prepare(other)
+    assert other.n_pairs == same.n_pairs
+    system.step(same, 400)
+    system.step(other, 400)
+    gap = np.abs(other.position[np.argsort(other.ids)] - same.position[np.argsort(same.ids)]).max()
+    assert gap < 1e-9 * same.radius.min()
+
+
 def test_list_rebuilds_only_when_a_particle_moved_half_the_skin():
     walls = [Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=0.5)]
     s = DEMSystem.create(1e-4, lo=(-0.2, 0, -0.1), hi=(0.2, 0.2, 0.1), radius_max=0.01, shear_modulus=1e7,

@@ -62,7 +62,7 @@ def refresh_rows(p, bodies):
         row[ids[r]] = r
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _place(p, bodies, b, lz):
     """Sub-spheres of body b at X + R(q) c_k, moving with V + omega x l_k and spinning with omega; each z
     taken at the image nearest its row's last one (the rows' z are wrapped at list builds, the bodies'
@@ -94,7 +94,7 @@ def _place(p, bodies, b, lz):
     return d2max
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _kick(bodies, b, h):
     """V += h (F + f_ext) / M, L += h T; omega from the new L."""
     vel, mom, f, t, ext = bodies.velocity, bodies.angular_momentum, bodies.force, bodies.torque, bodies.external_force
@@ -106,7 +106,7 @@ def _kick(bodies, b, h):
     _spin(bodies, b)
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _spin(bodies, b):
     """omega_b = R (R^T L / I) from the body's q and L."""
     o, m, ii = bodies.orientation, bodies.angular_momentum, bodies.inv_inertia
@@ -115,7 +115,7 @@ def _spin(bodies, b):
     bodies.angular_velocity[b, 0], bodies.angular_velocity[b, 1], bodies.angular_velocity[b, 2] = w
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _drift(bodies, b, dt, z0, lz):
     """X += dt V (z wrapped into the slot), q turned by the free rotation over dt with L held."""
     x, v = bodies.position, bodies.velocity
@@ -131,7 +131,7 @@ def _drift(bodies, b, dt, z0, lz):
     _spin(bodies, b)
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _sum_members(p, bodies, b, gravity):
     """F_b = M g + sum_k f_k, T_b = sum_k (l_k x f_k + t_k), in id order."""
     force, torque, lever = p.force, p.torque, bodies.lever
@@ -152,19 +152,7 @@ def _sum_members(p, bodies, b, gravity):
     bodies.torque[b, 0], bodies.torque[b, 1], bodies.torque[b, 2] = tx, ty, tz
 
 
-@njit(parallel=True, **_OPT)
-def place(p, bodies, chunk, dmax, lz):
-    """Every body's sub-spheres placed (`_place`); dmax[c] the largest squared drift of range c."""
-    for c in prange(chunk.shape[0] - 1):
-        m = 0.0
-        for b in range(chunk[c], chunk[c + 1]):
-            d2 = _place(p, bodies, b, lz)
-            if d2 > m or d2 != d2:
-                m = d2
-        dmax[c] = m
-
-
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _open(p, bodies, b, dt, z0, lz):
     """The opening half kick and the drift of body b, its sub-spheres placed; returns their largest squared
     displacement since the list build."""
@@ -173,16 +161,56 @@ def _open(p, bodies, b, dt, z0, lz):
     return _place(p, bodies, b, lz)
 
 
+@njit(**_OPT)
+def _place_range(p, bodies, lo, hi, lz):
+    """`_place` of bodies lo..hi-1; their largest squared drift. (A range a call: the per-body helpers are
+    inlined here, where a call per body would pass and reference-count the 14 arrays of ``bodies`` each time.)"""
+    m = 0.0
+    for b in range(lo, hi):
+        d2 = _place(p, bodies, b, lz)
+        if d2 > m or d2 != d2:
+            m = d2
+    return m
+
+
+@njit(**_OPT)
+def _open_range(p, bodies, lo, hi, dt, z0, lz):
+    """`_open` of bodies lo..hi-1; their largest squared drift."""
+    m = 0.0
+    for b in range(lo, hi):
+        d2 = _open(p, bodies, b, dt, z0, lz)
+        if d2 > m or d2 != d2:
+            m = d2
+    return m
+
+
+@njit(**_OPT)
+def _forces_range(p, bodies, lo, hi, gravity, dt, z0, lz, kicks):
+    """`body_forces` of bodies lo..hi-1; their largest squared drift (0 unless kicks = 2)."""
+    m = 0.0
+    for b in range(lo, hi):
+        _sum_members(p, bodies, b, gravity)
+        if kicks >= 1:
+            _kick(bodies, b, 0.5 * dt)
+        if kicks == 2:
+            d2 = _open(p, bodies, b, dt, z0, lz)
+            if d2 > m or d2 != d2:
+                m = d2
+    return m
+
+
+@njit(parallel=True, **_OPT)
+def place(p, bodies, chunk, dmax, lz):
+    """Every body's sub-spheres placed (`_place`); dmax[c] the largest squared drift of range c."""
+    for c in prange(chunk.shape[0] - 1):
+        dmax[c] = _place_range(p, bodies, chunk[c], chunk[c + 1], lz)
+
+
 @njit(parallel=True, **_OPT)
 def kick_drift(p, bodies, chunk, dmax, dt, z0, lz):
     """The opening half kick and drift of every body, its sub-spheres placed."""
     for c in prange(chunk.shape[0] - 1):
-        m = 0.0
-        for b in range(chunk[c], chunk[c + 1]):
-            d2 = _open(p, bodies, b, dt, z0, lz)
-            if d2 > m or d2 != d2:
-                m = d2
-        dmax[c] = m
+        dmax[c] = _open_range(p, bodies, chunk[c], chunk[c + 1], dt, z0, lz)
 
 
 @njit(parallel=True, **_OPT)
@@ -191,16 +219,7 @@ def body_forces(p, bodies, chunk, dmax, gravity, dt, z0, lz, kicks):
     closing half kick, 2 that and the next step's opening half kick, drift and placing (as the spheres'
     `_kernels._total_forces`)."""
     for c in prange(chunk.shape[0] - 1):
-        m = 0.0
-        for b in range(chunk[c], chunk[c + 1]):
-            _sum_members(p, bodies, b, gravity)
-            if kicks >= 1:
-                _kick(bodies, b, 0.5 * dt)
-            if kicks == 2:
-                d2 = _open(p, bodies, b, dt, z0, lz)
-                if d2 > m or d2 != d2:
-                    m = d2
-        dmax[c] = m
+        dmax[c] = _forces_range(p, bodies, chunk[c], chunk[c + 1], gravity, dt, z0, lz, kicks)
 
 
 @njit(**_OPT)

@@ -18,7 +18,10 @@ from tuyere.particles.system import DEMSystem
 def bench_dem(case, *, steps: int = 1000, settled_state: ParticleState | None = None, repeat: int = 1) -> dict:
     """Time ``steps`` DEM steps of a settled bed at ``case.dem.step``.
 
-    The bed is ``settled_state`` (not modified) or settled now. The first
+    The bed is ``settled_state`` (not modified) or settled now, its pair
+    loop in as many force chunks as numba has threads (a bed keeps the chunk
+    count it was packed with, `ParticleState.with_chunks`: one settled on
+    one thread would time a serial pair loop). The first
     call of the compiled kernels (from numba's cache, or compiling) is timed
     apart as ``compile_s`` on one step of a copy; with ``repeat`` > 1 the
     best of the repeats (each from the same settled bed) is reported.
@@ -29,11 +32,12 @@ def bench_dem(case, *, steps: int = 1000, settled_state: ParticleState | None = 
         ``particles`` (spheres or clumps), ``spheres`` (sub-spheres of clumps
         included), ``steps``, ``wall_s``, ``particle_steps_per_s``,
         ``sub_sphere_steps_per_s`` (the spheres' rate: of spheres, the same),
-        ``threads`` (numba), ``compile_s``, ``dt_s``, ``pairs`` (neighbour
+        ``threads`` (numba), ``chunks`` (the pair loop's), ``compile_s``, ``dt_s``, ``pairs`` (neighbour
         list at the end), ``builds`` (list builds during the timed steps).
     """
     if settled_state is None:
         settled_state, _ = settle(case)
+    settled_state = settled_state.with_chunks(numba.get_num_threads())
     system = DEMSystem.from_case(case, case.dem.step)
     warm = settled_state.copy()
     t0 = time.perf_counter()
@@ -58,6 +62,7 @@ def bench_dem(case, *, steps: int = 1000, settled_state: ParticleState | None = 
         "particle_steps_per_s": settled_state.n_bodies * steps / wall,
         "sub_sphere_steps_per_s": settled_state.count * steps / wall,
         "threads": numba.get_num_threads(),
+        "chunks": settled_state.chunk.shape[0] - 1,
         "compile_s": compile_s,
         "dt_s": case.dem.step,
         "pairs": pairs,

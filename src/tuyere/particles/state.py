@@ -280,6 +280,15 @@ class ParticleState:
         return ParticleState(**{f.name: (v.copy() if isinstance(v := getattr(self, f.name), (np.ndarray, RigidBodies))
                                          else v) for f in fields(self)})
 
+    def with_chunks(self, chunks: int) -> ParticleState:
+        """A copy whose pair loop runs in ``chunks`` force chunks (its list rebuilt at the next step, the
+        contact history kept). The chunk count is part of a run's arithmetic (the force sums' order): a
+        state keeps the C it was created with, so that its run is bit for bit at any thread count; a bed
+        settled on one thread has C = 1, and its pair loop runs on one thread. The bench takes C = its threads."""
+        out = self.copy()
+        out.chunk, out.span, out.list_built = np.zeros(chunks + 1, np.int64), np.zeros(chunks, np.int64), False
+        return out
+
     def grow_list(self, needed: int) -> None:
         """Reallocate the neighbour list for at least ``needed`` pairs (x1.3),
         keeping the current list and its contact history."""
