@@ -8,7 +8,8 @@ folder), makes a fresh virtualenv there, times `pip install .`, then runs `tuyer
 with empty numba and bed caches (NUMBA_CACHE_DIR and TUYERE_CACHE inside DIR) under numba's compile
 events, and again with the caches warm. Prints the wall times: install, the whole first demo, its
 compile time by module of the kernels compiled (exclusive: a kernel's compile less the kernels it
-compiled in turn), the kernels compiled with more than one signature, its settle and its blast (each with the compiles it triggered), and the second demo.
+compiled in turn), the kernels compiled with more than one signature, its settle, its blast (each with the compiles it triggered) and what follows (the morphology, the pictures,
+the movie) from the run's log, and the second demo.
 The machine (`lscpu`'s model name) and load (`os.getloadavg`) are printed with the figures; time on a
 machine with other work running is an upper bound.
 """
@@ -22,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from datetime import datetime
 from pathlib import Path
 
 # the demo, run inside the fresh venv, with numba's compile events summed by the kernel's module
@@ -45,27 +47,13 @@ class Compiles(event.Listener):
             stack[-1][1] += took
 
 event.register("numba:compile", Compiles())
-phases = {}
-from tuyere import runner
-
-def timed(name, f):
-    def g(*a, **kw):
-        start = time.perf_counter()
-        try:
-            return f(*a, **kw)
-        finally:
-            phases[name] = time.perf_counter() - start
-    return g
-
-runner.cached_settled_bed = timed("settle_s", runner.cached_settled_bed)
-runner.blast_case = timed("blast_s", runner.blast_case)
 from tuyere.cli import main
 start = time.perf_counter()
 try:
     main(["demo", "--out", sys.argv[1], "--quiet"])
 finally:
     json.dump({"demo_s": time.perf_counter() - start, "compile_s": dict(totals),
-               "specialisations": {k: n for k, n in count.items() if n > 1}, "kernels": len(count), **phases},
+               "specialisations": {k: n for k, n in count.items() if n > 1}, "kernels": len(count)},
               open(sys.argv[2], "w"))
 """
 
@@ -74,6 +62,20 @@ def _timed(args, **kw) -> float:
     start = time.perf_counter()
     subprocess.run(args, check=True, **kw)
     return time.perf_counter() - start
+
+
+def _phases(run: Path) -> dict:
+    """Seconds from the run's log: the settle (its creation to the blast's start), the blast, and what
+    follows it (the morphology, the pictures, the movie)."""
+    stamps = {}
+    for line in (run / "log.txt").read_text().splitlines():
+        when, _, what = line.partition(" ")
+        for key, start in (("created", "created run"), ("blast", "blast at"), ("done", "blast done"),
+                           ("movie", "movie:")):
+            if what.startswith(start):
+                stamps[key] = datetime.fromisoformat(when)
+    gap = lambda a, b: (stamps[b] - stamps[a]).total_seconds() if a in stamps and b in stamps else None
+    return {"settle_s": gap("created", "blast"), "blast_s": gap("blast", "done"), "after_s": gap("done", "movie")}
 
 
 def _machine() -> str:
@@ -103,7 +105,7 @@ def measure(repo: Path, work: Path) -> dict:
         record = work / f"demo{k}.json"
         wall = _timed([str(python), str(probe), str(work / f"run{k}"), str(record)], cwd=work, env=env,
                       stdout=subprocess.DEVNULL)
-        runs.append({"wall_s": wall, **json.loads(record.read_text())})
+        runs.append({"wall_s": wall, **json.loads(record.read_text()), **_phases(work / f"run{k}")})
     return {"machine": _machine(), "load_1min": load, "commit": subprocess.run(
         ["git", "-C", str(clone), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip(),
         "venv_s": venv_s, "pip_install_s": install_s, "first": runs[0], "second": runs[1],
@@ -128,7 +130,8 @@ def main(argv: list[str]) -> int:
     print(f"{result['machine']}, load {result['load_1min']:.2f}, commit {result['commit']}")
     print(f"venv {result['venv_s']:.1f} s, pip install . {result['pip_install_s']:.1f} s")
     print(f"first demo (empty caches) {first['wall_s']:.1f} s (in Python {first['demo_s']:.1f} s): settle "
-          f"{first['settle_s']:.1f} s, blast {first['blast_s']:.1f} s, each with its compiles; "
+          f"{first['settle_s']} s, blast {first['blast_s']} s, each with its compiles, then the morphology, "
+          f"pictures and movie {first['after_s']} s (the run's log, whole seconds); "
           f"compile {sum(first['compile_s'].values()):.1f} s:")
     for module, s in sorted(first["compile_s"].items(), key=lambda kv: -kv[1]):
         print(f"  {module:40s} {s:6.1f} s")
