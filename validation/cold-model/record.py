@@ -22,10 +22,11 @@ import numpy as np
 
 from tuyere.case import load_case
 from tuyere.particles.cohesion import bond_number
+from tuyere.report.paper import PAPER_VALUES
 from tuyere.report.table import row_for_run
 
 RECORD = Path(__file__).resolve().parents[2] / "docs" / "validation" / "cold-model.json"
-EXPERIMENT = (105.1, 120.0)  # Table A2's void, depth x height (mm)
+EXPERIMENT = PAPER_VALUES["cold-model"][56.6]  # Table A2's void, at any flow tried
 
 
 def entry(run: Path, label: str, note: str) -> dict:
@@ -56,8 +57,8 @@ def entry(run: Path, label: str, note: str) -> dict:
         "void_area_mm2_p50": row["void_area_mm2_p50"],
         "void_depth_mm_p50_ci95": [row.get("void_depth_mm_ci95_low"), row.get("void_depth_mm_ci95_high")],
         "void_height_mm_p50_ci95": [row.get("void_height_mm_ci95_low"), row.get("void_height_mm_ci95_high")],
-        "depth_vs_experiment_pct": None if d is None else 100 * (d / EXPERIMENT[0] - 1),
-        "height_vs_experiment_pct": None if h is None else 100 * (h / EXPERIMENT[1] - 1),
+        "depth_vs_experiment_pct": None if d is None else 100 * (d / EXPERIMENT["depth_mm"] - 1),
+        "height_vs_experiment_pct": None if h is None else 100 * (h / EXPERIMENT["height_mm"] - 1),
         "window_s": list(case.morphology.window),
         "blast_s": case.time.end,
         "bed_pressure_drop_median_pa": float(np.median(dp)) if len(dp) else None,
