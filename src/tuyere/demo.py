@@ -100,7 +100,7 @@ def surface_height(position, radius, case: Case) -> float:
     return bed_statistics(state, case)["bed_height_m"]
 
 
-def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
+def raceway_closure(run_dir: str | Path, *, level: float = 50.0, void: np.ndarray | None = None) -> dict:
     """Whether a run's void is a raceway closed under an intact bed surface (module docstring).
 
     Parameters
@@ -109,6 +109,9 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
         A blasted run: ``case.toml`` and the particle snapshots.
     level : float
         The P_pix,w level of the void, %.
+    void : ndarray of bool, optional
+        That void over the case's morphology view (``MorphologyResult.voids``), where the run's morphology
+        has just found it; default: the morphology is run again on the window, at ``level`` alone.
 
     Returns
     -------
@@ -128,8 +131,10 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
     from tuyere.runner import analyse_run
 
     run_dir = Path(run_dir)
-    res = analyse_run(run_dir, levels=[level])  # CaseError for a folder without a run or frames in the window
+    if void is None:  # CaseError for a folder without a run or frames in the window
+        void = analyse_run(run_dir, levels=[level]).voids[level_label(level)]
     case = load_case(RunDir(run_dir).case_file, force=True)
+    view = View.from_case(case)
     d = case.particles.diameter
     t0, t1 = case.morphology.window
     eps = 1e-9 * max(1.0, abs(t1))
@@ -141,9 +146,7 @@ def raceway_closure(run_dir: str | Path, *, level: float = 50.0) -> dict:
     surface = float(np.median(heights))
     drift = abs(float(np.median(heights[len(heights) - half:]) - np.median(heights[:half]))) if half else 0.0
 
-    void = res.voids[level_label(level)]
-    area_mm2 = float(np.count_nonzero(void)) * res.mm_per_px ** 2
-    view = View.from_case(case)
+    area_mm2 = float(np.count_nonzero(void)) * view.mm_per_px ** 2
     rows = np.flatnonzero(void.any(axis=1))
     top = float(view.y1 - rows.min() * view.dy) if rows.size else None
     void_rise = area_mm2 * 1e-6 / case.domain.length

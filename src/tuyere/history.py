@@ -4,12 +4,12 @@ Whether the run reached the stable stage that the morphology window assumes, at 
 
 - the bed pressure drop against time (summary.json's ``bed_pressure_drop_pa``, [t, Δp] pairs, one per
   frame), with the bed's weight per area (`bed_weight_per_area`), the pressure drop that would carry it;
+- the void's area and depth in each frame (each frame's own void, by the morphology's rule:
+  ``morphology/morphology.json``'s ``frame_void``, the frames before the window included where its
+  stability ran), where the run has its morphology;
 - the particles' translational kinetic energy (`kinetic_energy`) of each stored snapshot;
 - the morphology window, and ``void_stable_from_s`` where the summary has it (the earliest start from
   which every window of the same length gives the same void, `tuyere.morphology.uncertainty.stable_from`).
-
-The void's area and depth per frame are not drawn: the morphology stores the void of the window (and
-of the stability windows), not of each frame.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tuyere.constants import STANDARD_GRAVITY
-from tuyere.io.rundir import RunDir, atomic_path, write_json_atomic
+from tuyere.io.rundir import RunDir, atomic_path, read_json, write_json_atomic
 
 
 def bed_weight_per_area(density: float, solid_fraction: float | None, height: float | None) -> float | None:
@@ -57,26 +57,39 @@ def run_history(run_dir, case=None) -> dict:
         snap = read_particle_snapshot(p)
         times.append(snap["time"])
         energies.append(kinetic_energy(snap, case.particles.density))
+    morph = run.morphology_dir / "morphology.json"
+    frames = (read_json(morph).get("frame_void") if morph.is_file() else None) or {}
     return {"time_s": [float(t) for t, _ in drops], "bed_pressure_drop_pa": [float(dp) for _, dp in drops],
             "bed_weight_per_area_pa": bed_weight_per_area(case.particles.density, s.get("solid_fraction_bulk"),
                                                           s.get("bed_height_m")),
             "kinetic_energy_time_s": times, "kinetic_energy_j": energies,
+            "void_time_s": frames.get("times_s") or [], "void_area_mm2": frames.get("area_mm2", []),
+            "void_depth_mm": frames.get("depth_mm", []), "void_height_mm": frames.get("height_mm", []),
             "morphology_window_s": [float(v) for v in case.morphology.window],
             "stable_from_s": s.get("void_stable_from_s")}
 
 
 def history_figure(path, h: dict, title: str = "") -> Path:
-    """``run_history``'s data as two panels against time, PNG at ``path`` (atomically)."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.2), dpi=150, sharex=True)
+    """``run_history``'s data as three panels against time, PNG at ``path`` (atomically)."""
+    fig, (top, middle, bottom) = plt.subplots(3, 1, figsize=(6.4, 7.0), dpi=150, sharex=True)
     top.plot(h["time_s"], h["bed_pressure_drop_pa"], ".-", color="tab:blue", label="bed pressure drop")
     if h["bed_weight_per_area_pa"] is not None:
         top.axhline(h["bed_weight_per_area_pa"], color="0.3", ls="--",
                     label=f"bed weight per area ({h['bed_weight_per_area_pa']:.0f} Pa)")
     top.set_ylabel("Δp (Pa)")
+    if h["void_time_s"]:
+        middle.plot(h["void_time_s"], h["void_area_mm2"], ".-", color="tab:purple")
+        right = middle.twinx()
+        right.plot(h["void_time_s"], h["void_depth_mm"], ".-", color="tab:green")
+        right.set_ylabel("void depth (mm)", color="tab:green")
+    else:
+        middle.text(0.5, 0.5, "no morphology: the void per frame is not known", ha="center", va="center",
+                    transform=middle.transAxes, fontsize=8, color="0.4")
+    middle.set_ylabel("void area (mm²)", color="tab:purple")
     bottom.plot(h["kinetic_energy_time_s"], h["kinetic_energy_j"], ".-", color="tab:orange")
     bottom.set_ylabel("kinetic energy (J)")
     bottom.set_xlabel("t (s)")
-    for ax in (top, bottom):
+    for ax in (top, middle, bottom):
         ax.axvspan(*h["morphology_window_s"], color="0.9", zorder=0,
                    label="morphology window" if ax is top else None)
         if h["stable_from_s"] is not None:

@@ -4,7 +4,9 @@ A frame is the snapshot as the morphology renders it (`tuyere.pictures.draw_snap
 along z, the tuyere and the walls in grey), each sphere coloured by its speed |v| (m/s) on one colour
 scale for the whole movie (`speed_scale`), with its colour bar; over it the gas velocity as arrows
 (`gas_arrows`: the interstitial velocity averaged over the slot's thickness, or on the cell layer of a
-chosen z) where the run stored a gas snapshot at that time, and the time stamp.
+chosen z) where the run stored a gas snapshot at that time, and the time stamp; from the start of the
+morphology window on, the void's P > 50 % boundary over that window (`tuyere.fieldmaps.void_boundary`,
+where the run has its morphology) dashed in black.
 
 The frames render in parallel over the cores (`render_frames`): contiguous ranges of frames, one per
 worker process (``spawn``ed: the parent has run numba's threads, which a fork would copy half-held),
@@ -41,6 +43,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tuyere.errors import CaseError
+from tuyere.fieldmaps import draw_void, void_boundary
 from tuyere.io import rundir
 from tuyere.io.rundir import MOVIE_FRAMES_PREFIX, RunDir, atomic_path
 
@@ -120,9 +123,12 @@ def gas_arrows(u: np.ndarray, spacing, origin, view, z: float | None = None):
     return X, Y, sub[..., 0], sub[..., 1], step * spacing[0]
 
 
-def draw_frame(path, snapshot: dict, case, view, *, vmax: float, gas=None, z: float | None = None) -> Path:
+def draw_frame(path, snapshot: dict, case, view, *, vmax: float, gas=None, z: float | None = None,
+               void=None) -> Path:
     """One frame as PNG at ``path`` (`frame_size`): ``snapshot`` (`read_particle_snapshot`) coloured by
-    speed on [0, ``vmax``] m/s, and ``gas`` = ``(u, spacing, origin)`` as arrows (`gas_arrows`) when given."""
+    speed on [0, ``vmax``] m/s, ``gas`` = ``(u, spacing, origin)`` as arrows (`gas_arrows`) and the
+    ``void``'s boundary (bool (H, W) over ``view``, `tuyere.fieldmaps.draw_void`) when given."""
+
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
@@ -144,11 +150,14 @@ def draw_frame(path, snapshot: dict, case, view, *, vmax: float, gas=None, z: fl
                       width=0.0025, zorder=4)
         ax.quiverkey(q, 0.98, 1.015, ref, f"gas {ref:g} m/s", labelpos="W", coordinates="axes",
                      fontproperties={"size": 8})
+    draw_void(ax, void, view, colors="black", linestyles="--", linewidths=1.6)
     ax.set_xlim(view.x0, view.x1)
     ax.set_ylim(view.y0, view.y1)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{case.name}: t = {snapshot['time']:.3f} s", fontsize=10, loc="left")
+    ax.set_title(f"{case.name}: t = {snapshot['time']:.3f} s"
+                 + ("   (dashed: the void at P > 50 % over the morphology window)" if void is not None else ""),
+                 fontsize=10, loc="left")
     fig.colorbar(ScalarMappable(norm, cmap), cax=cax, label="particle speed (m/s)", extend="max")
     fig.savefig(path, format="png", dpi=DPI, pil_kwargs={"compress_level": 1})  # a temporary file: fast
     plt.close(fig)
@@ -159,20 +168,24 @@ def frame_name(index: int) -> str:
     return f"frame_{index:06d}.png"
 
 
-def _render_range(paths, first: int, out_dir, case, vmax: float, z: float | None) -> int:
-    """Render the snapshots ``paths`` as frames ``first``, ``first + 1``, ... into ``out_dir``."""
+def _render_range(paths, first: int, out_dir, case, vmax: float, z: float | None, void=None) -> int:
+    """Render the snapshots ``paths`` as frames ``first``, ``first + 1``, ... into ``out_dir``; the
+    ``void`` (`draw_frame`) on the frames from the morphology window's start on."""
     from tuyere.gas.io import read_gas_fields
     from tuyere.io.snapshots import gas_snapshot_of, read_particle_snapshot
     from tuyere.morphology.render import View
 
     view = View.from_case(case)
+    t0 = case.morphology.window[0] - 1e-9 * max(1.0, abs(case.morphology.window[0]))
     for i, p in enumerate(paths, start=first):
         gas_path = gas_snapshot_of(p)
         gas = None
         if gas_path.is_file():
             _, fields, spacing, origin = read_gas_fields(gas_path, ("u",))
             gas = (fields["u"], spacing, origin)
-        draw_frame(Path(out_dir) / frame_name(i), read_particle_snapshot(p), case, view, vmax=vmax, gas=gas, z=z)
+        snap = read_particle_snapshot(p)
+        draw_frame(Path(out_dir) / frame_name(i), snap, case, view, vmax=vmax, gas=gas, z=z,
+                   void=void if snap["time"] >= t0 else None)
     return len(paths)
 
 
@@ -183,8 +196,9 @@ def default_workers(n_frames: int) -> int:
 
 
 def render_frames(paths, out_dir, case, *, workers: int | None = None, z: float | None = None,
-                  vmax: float | None = None) -> list[Path]:
-    """Every snapshot of ``paths`` as ``out_dir/frame_NNNNNN.png`` (`draw_frame`), in parallel.
+                  vmax: float | None = None, void=None) -> list[Path]:
+    """Every snapshot of ``paths`` as ``out_dir/frame_NNNNNN.png`` (`draw_frame`, with the ``void`` from
+    the morphology window on), in parallel.
 
     ``workers`` (default `default_workers`) contiguous ranges of frames: the first rendered in this
     process, the others in spawned processes at the same time. Returns the frames in order.
@@ -195,11 +209,12 @@ def render_frames(paths, out_dir, case, *, workers: int | None = None, z: float 
     bounds = np.linspace(0, len(paths), workers + 1).round().astype(int)
     ranges = [(paths[a:b], int(a)) for a, b in zip(bounds[:-1], bounds[1:])]
     if workers == 1:
-        _render_range(*ranges[0], out_dir, case, vmax, z)
+        _render_range(*ranges[0], out_dir, case, vmax, z, void)
     else:
         with ProcessPoolExecutor(workers - 1, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_render_range, chunk, first, out_dir, case, vmax, z) for chunk, first in ranges[1:]]
-            _render_range(*ranges[0], out_dir, case, vmax, z)
+            futures = [pool.submit(_render_range, chunk, first, out_dir, case, vmax, z, void)
+                       for chunk, first in ranges[1:]]
+            _render_range(*ranges[0], out_dir, case, vmax, z, void)
             for f in futures:
                 f.result()
     return [Path(out_dir) / frame_name(i) for i in range(len(paths))]
@@ -302,7 +317,7 @@ def write_movie(run_dir, case=None, *, out=None, workers: int | None = None, fps
             raise rundir.write_error(run.path / MOVIE_FRAMES_PREFIX, err) from None
         try:
             t0 = time.perf_counter()
-            frames = render_frames(paths, frames_dir, case, workers=workers, z=z)
+            frames = render_frames(paths, frames_dir, case, workers=workers, z=z, void=void_boundary(run_dir))
             t1 = time.perf_counter()
             encode(frames, path, container=container, fps=fps)
             t2 = time.perf_counter()

@@ -73,9 +73,11 @@ def start_run(case: Case, out: str | Path | None = None, *, mode: str = "settle-
             run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise rundir.write_error(run_dir, err) from None
+    from tuyere.machine import provenance
+
     run = RunDir(run_dir)
     run.write_case(case)
-    run.update(case=case.name, mode=mode, stage="created")
+    run.update(case=case.name, mode=mode, stage="created", provenance=provenance())
     run.log(f"created run of case {case.name} ({mode})")
     return run_dir
 
@@ -390,23 +392,40 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
     rundir.update_summary(run_dir, stage="blasted", **fields)
     rundir.log(run_dir, f"blast done: {fields['simulated_s']:.3f} s simulated in {fields['blast_wall_time_s']:.1f} s")
     strip = frame_strip(run_dir / "frames.png", run_dir, case)
-    morph_run(run_dir)
+    res, _ = morph_run(run_dir)
     if case.blast.schedule is not None:
         morph_plateaus(run_dir)
+    from tuyere.demo import raceway_closure
+    from tuyere.fieldmaps import write_fields
     from tuyere.history import write_history
 
+    if "50" in res.voids:
+        rundir.update_summary(run_dir, closure=raceway_closure(run_dir, void=res.voids["50"]))
     history = write_history(run_dir, case)
+    maps = _or_warn("no field maps", write_fields, run_dir, case) or []
     if movie:
         from tuyere.movie import write_movie
 
-        try:
-            write_movie(run_dir, case)
-        except CaseError as err:
-            warnings.warn(f"no movie: {err}", TuyereWarning, stacklevel=2)
+        _or_warn("no movie", write_movie, run_dir, case)
     summary = RunDir(run_dir).summary()
-    pictures = [str(strip), str(history[1])] + summary.get("morphology_figures", [])
-    return rundir.update_summary(run_dir, stage="done", pictures=pictures,
-                                 wall_time_s=summary.get("settle_wall_time_s", 0.0) + fields["blast_wall_time_s"])
+    pictures = ([str(strip), str(history[1])] + summary.get("morphology_figures", [])
+                + [str(p) for p in maps if p.suffix == ".png"])
+    rundir.update_summary(run_dir, stage="done", pictures=pictures,
+                          wall_time_s=summary.get("settle_wall_time_s", 0.0) + fields["blast_wall_time_s"])
+    from tuyere.report.run_page import write_page
+
+    page = _or_warn("no page", write_page, run_dir)
+    return rundir.update_summary(run_dir, page=None if page is None else str(page))
+
+
+def _or_warn(what: str, write, *args):
+    """``write(*args)``, or None and a warning naming ``what`` where it refuses (`CaseError`: a file there
+    that the run did not write, nothing to draw): the run's own results stay."""
+    try:
+        return write(*args)
+    except CaseError as err:
+        warnings.warn(f"{what}: {err}", TuyereWarning, stacklevel=3)
+        return None
 
 
 # ----------------------------------------------------------------- the void of a run

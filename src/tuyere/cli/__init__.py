@@ -54,6 +54,10 @@ def _register():
 
     cli.add_command(movie.movie)
     bench.add_command(movie.bench_movie)
+    from tuyere.cli import page
+
+    cli.add_command(page.fields)
+    cli.add_command(page.view)
 
 
 _register()

@@ -66,7 +66,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, qui
     _report(summary, run_dir, as_json)
 
 
-def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True) -> None:
+def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True, outputs: bool = True) -> None:
     if as_json:
         click.echo(json.dumps({"run_dir": str(run_dir), **summary}))
         return
@@ -84,8 +84,10 @@ def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True) -
         click.echo("warning: the bed did not come to rest within settle.max_time", err=True)
     for p in summary.get("pictures", []):
         click.echo(f"picture: {p}")
-    if summary.get("movie"):
+    if outputs and summary.get("movie"):
         click.echo(f"movie: {summary['movie']['path']}")
+    if outputs and summary.get("page"):
+        click.echo(f"page: {summary['page']} (tuyere view {run_dir})")
     click.echo(f"summary: {run_dir / 'summary.json'}")
 
 
@@ -109,9 +111,13 @@ def demo(out, quiet):
     c = demo_case(bed_statistics(bed, c)["bed_height_m"])  # the view framed above the settled surface
     RunDir(run_dir).write_case(c)
     summary = runner.blast_case(c, run_dir, quiet=quiet, movie=True)
-    _report(summary, run_dir, False, void=False)
-    for line in demo_lines(summary, raceway_closure(run_dir)):
+    _report(summary, run_dir, False, void=False, outputs=False)  # the movie and the page close the demo
+    for line in demo_lines(summary, summary.get("closure") or raceway_closure(run_dir)):
         click.echo(line)
+    if summary.get("movie"):
+        click.echo(f"movie: {summary['movie']['path']}")
+    if summary.get("page"):
+        click.echo(f"page: {summary['page']} (open it with: tuyere view {run_dir})")
 
 
 def _interval(summary: dict, key: str):

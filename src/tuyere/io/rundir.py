@@ -66,6 +66,10 @@ MOVIE = {"mp4": "movie.mp4", "gif": "movie.gif"}
 MOVIE_FRAMES_PREFIX = ".movie-"
 HISTORY = "history.png"
 HISTORY_DATA = "history.json"
+#: the gas fields as pictures (`tuyere.fieldmaps`): ``FIELDS_DIR/<field>.png``, ``fields.npz``, ``fields.json``
+FIELDS_DIR = "fields"
+#: the run's page (`tuyere.report.run_page`)
+PAGE = "report.html"
 #: the stages a run's summary.json names, in order; ``failed`` from any of them
 STAGES = ("created", "settling", "settled", "blasting", "blasted", "done", "failed")
 _UMASK = os.umask(0)
@@ -548,6 +552,33 @@ class RunDir:
     @property
     def history_data(self) -> Path:
         return self.path / HISTORY_DATA
+
+    @property
+    def fields_dir(self) -> Path:
+        return self.path / FIELDS_DIR
+
+    @property
+    def page(self) -> Path:
+        return self.path / PAGE
+
+    def owns(self, path: str | Path) -> bool:
+        """``path`` is absent, or a file this run wrote: summary.json's ``outputs`` names it (relative to the
+        run folder) with its SHA-256 (`record_outputs`). A file there that it does not name is the user's."""
+        path = Path(path)
+        if not path.exists():
+            return True
+        try:
+            name = str(path.resolve().relative_to(self.path.resolve()))
+        except ValueError:
+            return False
+        return path.is_file() and (self.summary().get("outputs") or {}).get(name) == file_sha256(path)
+
+    def record_outputs(self, paths) -> dict:
+        """Name ``paths`` (files inside the run folder) in summary.json's ``outputs`` with their SHA-256."""
+        outputs = dict(self.summary().get("outputs") or {})
+        for p in paths:
+            outputs[str(Path(p).resolve().relative_to(self.path.resolve()))] = file_sha256(p)
+        return self.update(outputs=outputs)
 
     @property
     def last_good_gas(self) -> Path:

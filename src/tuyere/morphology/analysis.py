@@ -256,6 +256,10 @@ class MorphologyResult:
         the window's own); per level the ``bands`` they are held to
         (`tuyere.morphology.uncertainty.two_window_band`); None without
         earlier frames.
+    frame_void : dict or None
+        Each frame's own void (the frames before the window first, where the
+        stability ran, then the window's): ``times_s`` (None for images),
+        ``area_mm2``, ``depth_mm`` and ``height_mm`` lists (`frame_series`).
     """
 
     n_frames: int
@@ -283,6 +287,7 @@ class MorphologyResult:
     autocorrelation_frames: float | None = None
     bootstrap: dict | None = None
     stability: dict | None = None
+    frame_void: dict | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -360,6 +365,7 @@ class MorphologyResult:
         out["bootstrap"] = self.bootstrap
         out["stable_from_s"] = _num(self.levels["50"].stable_from_s) if "50" in self.levels else None
         out["stability"] = self.stability
+        out["frame_void"] = self.frame_void
         return out
 
     def to_json(self, **kwargs) -> str:
@@ -394,7 +400,9 @@ class MorphologyResult:
         return buf.getvalue()
 
     def write(self, out_dir, *, figures: bool = True) -> list[Path]:
-        """Write ``morphology.json``, ``morphology.csv``, ``probability.npz`` and the figures."""
+        """Write ``morphology.json``, ``morphology.csv``, ``probability.npz`` (``counts``, ``n_frames``,
+        ``tip``, ``mm_per_px`` and each level's void as ``void_<level>``, e.g. ``void_50``: bool (H, W), row 0
+        at the top) and the figures."""
         from tuyere.io.rundir import write_json_atomic, write_text_atomic
 
         out = Path(out_dir)
@@ -403,7 +411,8 @@ class MorphologyResult:
         write_json_atomic(written[0], self.to_dict())
         write_text_atomic(written[1], self.table_csv())
         np.savez_compressed(written[2], counts=self.counts, n_frames=self.n_frames,
-                            tip=np.asarray(self.tip), mm_per_px=self.mm_per_px)
+                            tip=np.asarray(self.tip), mm_per_px=self.mm_per_px,
+                            **{f"void_{k}": v for k, v in self.voids.items()})
         if figures:
             from tuyere.morphology import figures as fig
 
@@ -667,6 +676,8 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
     with ThreadPoolExecutor(max_workers=workers or default_workers()) as pool:
         list(pool.map(frame_void, range(n)))
     frame_area = frame_voids.reshape(n, -1).sum(axis=1)
+    frame_void = frame_series([measure_region(fv, tip=tip, mm_per_px=mm_per_px, origin=(rs.start, cs.start))
+                               for fv in frame_voids], times)
 
     results, voids = {}, {}
     for lv in level_list:
@@ -733,8 +744,9 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
                                "combined with the method's own error (threshold, colour weights, pixels)"}
     stability = None
     if history is not None and len(history) and times is not None:
-        stability = _stability(history, history_times, binaries, times, results, level_list, workers=workers,
-                               mm_per_px=mm_per_px, **rule)
+        stability, earlier = _stability(history, history_times, binaries, times, results, level_list,
+                                        workers=workers, mm_per_px=mm_per_px, **rule)
+        frame_void = {k: v + frame_void[k] for k, v in frame_series(earlier, history_times).items()}
 
     return MorphologyResult(
         n_frames=n, mm_per_px=float(mm_per_px), tip=tip, counts=counts, levels=results, voids=voids,
@@ -746,16 +758,29 @@ def analyse(frames, *, mm_per_px: float, tip, levels=DEFAULT_LEVELS, pore_radius
         names=list(names) if names else [f"frame {i}" for i in range(n)], times=times,
         example=example if keep_frames else None, example_index=n // 2,
         autocorrelation_frames=tau if n else None, bootstrap=bootstrap, stability=stability,
+        frame_void=frame_void,
     )
+
+
+def frame_series(sizes, times) -> dict:
+    """Per-frame void sizes (`RegionSize` of each frame's own void) as the lists of
+    ``MorphologyResult.frame_void``: ``times_s`` (s; None without times), ``area_mm2``, ``depth_mm``,
+    ``height_mm``."""
+    return {"times_s": None if times is None else [float(t) for t in times],
+            "area_mm2": [float(z.area_mm2) for z in sizes], "depth_mm": [float(z.depth_mm) for z in sizes],
+            "height_mm": [float(z.height_mm) for z in sizes]}
 
 
 def _stability(history, history_times, binaries, times, results, level_list, *, workers, mm_per_px, tip,
                pore_radius, seed_radius, rule):
-    """Every level's void in windows of the window's length at each earlier start; sets ``stable_from_s``."""
+    """Every level's void in windows of the window's length at each earlier start; sets ``stable_from_s``.
+    Returns the stability's record and the earlier frames' own voids' sizes (`RegionSize` each)."""
     hist, _, _, _ = binarize_all(history, workers=workers)
     if hist.shape[1:] != binaries.shape[1:]:
         raise CaseError(f"the frames before the window are {hist.shape[2]} x {hist.shape[1]} px, the window's "
                         f"{binaries.shape[2]} x {binaries.shape[1]} px")
+    earlier = [measure_region(void_region(b, tip, pore_radius=pore_radius, seed_radius=seed_radius, rule=rule),
+                              tip=tip, mm_per_px=mm_per_px) for b in hist]
     frames = np.concatenate([hist, binaries])
     starts = [float(t) for t in history_times] + [float(times[0])]
     n, (n_all, h, w) = len(binaries), frames.shape
@@ -783,7 +808,7 @@ def _stability(history, history_times, binaries, times, results, level_list, *, 
             lv.stable_from_s = stable_from(starts, series[key]["depth_mm"], series[key]["height_mm"],
                                            band["depth_mm"], band["height_mm"])
         bands[key] = {q: None if b is None else [float(b[0]), float(b[1])] for q, b in band.items()}
-    return {"starts_s": starts, "window_frames": n, "levels": series, "bands": bands}
+    return {"starts_s": starts, "window_frames": n, "levels": series, "bands": bands}, earlier
 
 
 # ---------------------------------------------------------------- files

@@ -293,12 +293,16 @@ def _section_runs(rows, manifest, sweep_dir: Path) -> str:
     for r, *more in runs.values():
         entry = manifest.get("cases", {}).get(r["run_dir"], {})
         velocity = H.fmt(r["velocity_m_s"]) if not more else H.esc(" → ".join(f"{x['velocity_m_s']:g}" for x in [r, *more]))
-        body.append([H.esc(r["run_dir"]), velocity, H.esc(entry.get("status") or r["status"] or ""),
+        page = sweep_dir / r["run_dir"] / rundir.PAGE
+        link = (f'<a href="{H.esc(r["run_dir"])}/{rundir.PAGE}">{H.esc(r["run_dir"])}</a>' if page.is_file()
+                else H.esc(r["run_dir"]))
+        body.append([link, velocity, H.esc(entry.get("status") or r["status"] or ""),
                      H.fmt(r.get("wall_time_s") if not more else (entry.get("summary") or {}).get("wall_time_s")),
                      H.fmt(entry.get("task_wall_time_s")),
                      H.esc(entry.get("host", "")), H.esc(entry.get("error", ""))])
     settle = manifest.get("settle", {})
-    return ("<h2>Runs and wall times</h2>"
+    return ("<h2>Runs and wall times</h2><p>Each run's name links its own page (its movie, gas fields and "
+            "histories) where it has one.</p>"
             + H.table(["run", "u (m/s)", "status", "run wall (s)", "task wall (s)", "host", "error"], body, left=1)
             + f"<p>Settling: {H.fmt(settle.get('wall_time_s'))} s wall; sweep: {H.fmt(manifest.get('wall_time_s'))} s "
               f"wall in total (all invocations); scheduler: {H.esc(manifest.get('scheduler', 'n/a'))}.</p>"

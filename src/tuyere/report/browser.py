@@ -1,7 +1,8 @@
 """Open a report in headless Chromium: a screenshot, the rendered DOM and the console errors.
 
 ``python -m tuyere.report.browser REPORT.html [OUT.png]`` prints one JSON
-object (exit 0 when the page rendered non-blank, every image decoded and
+object (exit 0 when the page rendered non-blank, every image decoded, its
+movie (a run's page, `tuyere.report.run_page`) played where it has one, and
 nothing was logged as a console error; 1 otherwise; 2 without Chromium).
 Debian's ``chromium`` package is looked up on PATH (``chromium``,
 ``chromium-browser``, ``google-chrome``) or taken from ``$CHROMIUM``.
@@ -63,8 +64,10 @@ def check_page(html_path, png_path=None, *, chromium: str | None = None, window=
     """Screenshot ``html_path`` (to ``png_path``) and dump its DOM in headless Chromium.
 
     Returns a dict: png, png stats (std, non-white fraction), images_ok
-    ("N/M" as the page's own check found), console_errors (lines of
-    Chromium's log), dom_chars, ok. Raises FileNotFoundError without Chromium.
+    ("N/M" as the page's own check found), movie (the page's ``data-movie``:
+    ``plays``, ``error``, ``loading``, ``none``; None on a page without the
+    check), console_errors (lines of Chromium's log), dom_chars, ok. Raises
+    FileNotFoundError without Chromium.
     """
     exe = chromium or find_chromium()
     if exe is None:
@@ -81,11 +84,13 @@ def check_page(html_path, png_path=None, *, chromium: str | None = None, window=
     errors = _console_errors(shot.stderr) + _console_errors(dom.stderr)
     m = re.search(r'data-images-ok="(\d+)/(\d+)"', dom.stdout)
     images_ok = f"{m.group(1)}/{m.group(2)}" if m else None
+    mv = re.search(r'data-movie="(\w+)"', dom.stdout)
+    movie = mv.group(1) if mv else None
     stats = _png_stats(png_path) if png_path.is_file() else {}
     nonblank = bool(stats) and stats["std"] > 0.01 and stats["non_white_fraction"] > 0.005
-    ok = (nonblank and not errors and m is not None and m.group(1) == m.group(2)
+    ok = (nonblank and not errors and m is not None and m.group(1) == m.group(2) and movie in (None, "none", "plays")
           and shot.returncode == 0 and dom.returncode == 0)
-    return {"png": str(png_path), "png_stats": stats, "nonblank": nonblank, "images_ok": images_ok,
+    return {"png": str(png_path), "png_stats": stats, "nonblank": nonblank, "images_ok": images_ok, "movie": movie,
             "console_errors": errors, "dom_chars": len(dom.stdout), "dom": dom.stdout,
             "returncodes": [shot.returncode, dom.returncode], "ok": ok}
 
