@@ -83,3 +83,18 @@ def test_a_clump_blast_resumes_bit_for_bit_and_carries_its_bodies(tmp_path, monk
     main(["export", "vtk", str(tmp_path / "whole")])
     vtp = sorted((tmp_path / "whole" / "vtk").glob("particles_*.vtp"))[-1].read_text()
     assert 'Name="body"' in vtp
+
+
+def test_a_bed_of_clumps_given_with_bed_is_checked_by_its_clumps_sizes(tmp_path):
+    """`tuyere run --bed` on a bed of clumps: their volume-equivalent radii, not their (smaller) sub-spheres',
+    are held to the case's diameter range; the same bed under another diameter range is refused by name."""
+    from tuyere.errors import CaseError
+    from tuyere.particles.checkpoint import save_state
+    from tuyere.runner import load_bed
+
+    case = load_case("tiny", CLUMPS)
+    save_state(tmp_path / "bed.h5", pack(case))
+    assert load_bed(case, tmp_path / "bed.h5").bodies.count == 150
+    smaller = load_case("tiny", CLUMPS + ["particles.diameter=0.01"])
+    with pytest.raises(CaseError, match=r"bed\.h5: a bed of 150 clumps of radius"):
+        load_bed(smaller, tmp_path / "bed.h5")

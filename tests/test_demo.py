@@ -167,7 +167,10 @@ def test_the_demo_blows_a_raceway_closed_under_an_intact_surface(tmp_path, capsy
     # the view shows the settled surface 5 d down and the blasted surface at least 2 d down
     assert c["view_top_m"] >= summary["bed_height_m"] + SURFACE_MARGIN_DIAMETERS * d
     assert c["view_top_m"] - c["surface_max_m"] >= 2 * d
-    assert lines[-1].startswith("a closed raceway: its top lies")
-    assert lines[-2].startswith("void at P > ") and " depth " in lines[-2]
+    # it ends by naming the movie and the page, after the void and the closure
+    assert lines[-2] == f"movie: {run / 'movie.mp4'}" and lines[-1].startswith(f"page: {run / 'report.html'}")
+    assert summary["closure"]["closed"] == c["closed"] and summary["closure"]["cover_m"] == c["cover_m"]
+    assert lines[-3].startswith("a closed raceway: its top lies")
+    assert lines[-4].startswith("void at P > ") and " depth " in lines[-4]
     if summary.get("void_depth_mm_ci95"):
-        assert "[" in lines[-2]
+        assert "[" in lines[-4]

@@ -229,6 +229,13 @@ def test_cli_report_of_a_folder_that_is_no_sweep(tmp_path, capsys):
     assert exc.value.code == 2 and "not a sweep folder" in capsys.readouterr().err
 
 
+def test_the_report_links_the_page_of_each_run_that_has_one(sweep_dir):
+    (sweep_dir / "v200" / "report.html").write_text("<html></html>")
+    build_report(sweep_dir)
+    text = (sweep_dir / "report.html").read_text()
+    assert '<a href="v200/report.html">v200</a>' in text and 'href="v168/report.html"' not in text
+
+
 @pytest.mark.skipif(find_chromium() is None, reason="chromium not installed (apt-get install -y chromium)")
 def test_report_renders_in_headless_chromium(sweep_dir, tmp_path):
     build_report(sweep_dir)

@@ -321,7 +321,8 @@ def load_case_state(case: Case, path: str | Path):
 
 
 def load_bed(case: Case, path: str | Path):
-    """The settled bed at ``path``, checked against ``case``: its sphere count, radii in its range, centres in its slot.
+    """The settled bed at ``path``, checked against ``case``: its particle count, radii in its range (of clumps,
+    their volume-equivalent radii), centres in its slot.
 
     Raises `CaseError` naming the file for an unreadable bed or one of another case.
     """
@@ -329,9 +330,10 @@ def load_bed(case: Case, path: str | Path):
 
     state = load_case_state(case, path)
     p, d = case.particles, case.domain
-    r = state.radius
+    kind = "spheres" if state.bodies is None else "clumps"
+    r = state.radius if state.bodies is None else np.cbrt(3.0 * state.bodies.volume / (4.0 * np.pi))
     if r.min() < 0.999 * p.radius_min or r.max() > 1.001 * p.radius_max:
-        raise CaseError(f"{path}: a bed of {len(r)} spheres of radius {r.min():g}-{r.max():g} m, "
+        raise CaseError(f"{path}: a bed of {len(r)} {kind} of radius {r.min():g}-{r.max():g} m, "
                         f"the case has {p.radius_min:g}-{p.radius_max:g} m")
     x, margin = state.position, p.radius_max  # z is wrapped only at list builds
     if np.any(x < -margin) or np.any(x > np.array([d.length, d.height, d.thickness]) + margin):
