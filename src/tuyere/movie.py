@@ -330,3 +330,34 @@ def write_movie(run_dir, case=None, *, out=None, workers: int | None = None, fps
                     f"encoded in {t2 - t1:.1f} s")
     return {"path": str(path), "frames": len(frames), "container": container, "workers": workers,
             "render_s": t1 - t0, "encode_s": t2 - t1}
+
+
+#: the stored frames of the short blast a stand-in run (`stand_in_run`) repeats
+STAND_IN_FRAMES = 3
+
+
+def stand_in_run(case_name: str, overrides, frames: int, run_dir) -> Path:
+    """A run folder of ``frames`` particle and gas snapshots of the case (a preset or file, with its
+    ``overrides``) for timing the movie where no long run
+    is at hand: the case blown from its (cached) settled bed for `STAND_IN_FRAMES` frames (a real coupled
+    start, its morphology and maps; no movie), then those snapshots repeated in turn, renumbered and
+    restamped at ``time.frame_interval`` apart. Each frame then draws the case's particles, view, image
+    size and gas grid as a run of that length would; the bed does not move on from its first frames."""
+    import h5py
+
+    from tuyere import runner
+    from tuyere.case import load_case
+    from tuyere.io.snapshots import list_snapshots, snapshot_path
+
+    dt = load_case(case_name, list(overrides)).time.frame_interval
+    end = (STAND_IN_FRAMES - 1) * dt
+    short = load_case(case_name, [*overrides, f"time.end={end!r}", f"morphology.window=[0.0, {end!r}]"])
+    runner.blast_case(short, run_dir, quiet=True)
+    made = [(p, snapshot_path(run_dir, int(p.stem[2:]), "g")) for p in list_snapshots(run_dir)]
+    for i in range(len(made), frames):
+        for src, kind in zip(made[i % len(made)], "pg"):
+            dst = snapshot_path(run_dir, i, kind)
+            shutil.copyfile(src, dst)
+            with h5py.File(dst, "r+") as f:
+                f.attrs["time"] = i * dt
+    return Path(run_dir)

@@ -8,7 +8,7 @@ import time
 
 import click
 
-from tuyere.cli.options import emit, json_option
+from tuyere.cli.options import emit, json_option, set_option
 
 workers_option = click.option("--workers", type=click.IntRange(min=1), default=None,
                               help="Processes rendering the frames [the usable cores, at most one per 64 frames].")
@@ -35,32 +35,51 @@ def movie(run_dir, out, fps, workers, z):
 
 
 @click.command("movie")
-@click.argument("run_dir", metavar="RUN", type=click.Path(file_okay=False))
+@click.argument("run_dir", metavar="[RUN]", type=click.Path(file_okay=False), required=False)
+@click.option("--case", "case_name", default=None,
+              help="No RUN: time a stand-in run of this case instead (its settled bed blown for three frames, "
+                   "then those repeated: tuyere.movie.stand_in_run).")
+@click.option("--frames", type=click.IntRange(min=1), default=None,
+              help="The stand-in's frame count [the case's time.end / time.frame_interval + 1].")
+@set_option
 @workers_option
 @json_option
-def bench_movie(run_dir, workers, as_json):
-    """Time the rendering of RUN's frames (no movie written; the frames go to a temporary folder).
+def bench_movie(run_dir, case_name, frames, overrides, workers, as_json):
+    """Time the rendering of RUN's frames (no movie written; the frames go to a temporary folder), or of a
+    stand-in run of --case (e.g. --case paper-slot: its 3.6 s blast's 181 frames).
 
     render_s is the wall time of every frame as PNG over the workers, encode_s that of the MP4 (or
     GIF) from them; the numba kernel and the imports are loaded before the clock starts.
     """
+    from tuyere.case import load_case
+    from tuyere.errors import CaseError
     from tuyere.io.rundir import RunDir
     from tuyere.machine import machine_info
-    from tuyere.movie import default_workers, encode, encoder, render_frames, snapshots_of, speed_scale
+    from tuyere.movie import default_workers, encode, encoder, render_frames, snapshots_of, speed_scale, stand_in_run
 
-    paths = snapshots_of(run_dir)
-    case = RunDir(run_dir).case()
-    workers = workers or default_workers(len(paths))
+    if (run_dir is None) == (case_name is None):
+        raise CaseError("bench movie: a RUN folder or --case NAME expected (one of them)")
     with tempfile.TemporaryDirectory(prefix="tuyere-bench-movie-") as tmp:
-        render_frames(paths[:1], tmp, case, workers=1)  # warm-up: imports, the disc kernel
+        if case_name is not None:
+            c = load_case(case_name, overrides)
+            n = frames or int(round(c.time.end / c.time.frame_interval)) + 1
+            run_dir = stand_in_run(case_name, overrides, n, os.path.join(tmp, "run"))
+        paths = snapshots_of(run_dir)
+        case = RunDir(run_dir).case()
+        workers = workers or default_workers(len(paths))
+        frames_dir = os.path.join(tmp, "frames")
+        os.mkdir(frames_dir)
+        render_frames(paths[:1], frames_dir, case, workers=1)  # warm-up: imports, the disc kernel
         vmax = speed_scale(paths)
         t0 = time.perf_counter()
-        frames = render_frames(paths, tmp, case, workers=workers, vmax=vmax)
+        frames = render_frames(paths, frames_dir, case, workers=workers, vmax=vmax)
         t1 = time.perf_counter()
         container = encoder()
         encode(frames, os.path.join(tmp, f"movie.{container}"), container=container)
         t2 = time.perf_counter()
-    emit({"run": str(run_dir), "case": case.name, "frames": len(frames), "render_s": round(t1 - t0, 3),
+    emit({"run": str(run_dir) if case_name is None else f"stand-in of {case_name}", "case": case.name,
+          "particles": int(RunDir(run_dir).summary().get("particles", 0)) if case_name is None else c.particles.count,
+          "frames": len(frames), "render_s": round(t1 - t0, 3),
           "frames_per_s": round(len(frames) / (t1 - t0), 2), "encode_s": round(t2 - t1, 3), "container": container,
           "workers": workers, "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
           "machine": machine_info()}, as_json)
