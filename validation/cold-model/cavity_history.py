@@ -7,7 +7,8 @@ over the whole thickness (`solid_fraction_map.snapshot_solid_fraction`), 0-150 m
 below 0.2 (the packed bed reads ~0.56). Printed: the open area (mm^2), the mean height of the open
 bins above the tuyere's axis (mm), and the open area within 20 mm of the axis in height (the mouth,
 mm^2). A void held at the mouth keeps its mouth area; a rising bubble loses it while its mean height
-climbs.
+climbs. Only bins whose top lies at least two bins (four beads) under the frame's bed surface count
+(`tuyere.demo.surface_height`): the free board over a bed lower than 300 mm is not a void.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from tuyere.case import load_case
+from tuyere.demo import surface_height
 from tuyere.io.rundir import RunDir
 from tuyere.io.snapshots import list_snapshots, read_particle_snapshot
 
@@ -39,7 +41,8 @@ def history(run: Path, every: int):
     rows = []
     for path in list_snapshots(run)[::every]:
         snap = read_particle_snapshot(path)
-        open_ = snapshot_solid_fraction(snap, xe, ye, case.domain.thickness) < OPEN
+        under = ye[1:] <= surface_height(snap["position"], snap["radius"], case) - 2 * BIN  # (ny,) under the surface
+        open_ = (snapshot_solid_fraction(snap, xe, ye, case.domain.thickness) < OPEN) & under[None, :]
         heights = np.broadcast_to(yc, open_.shape)[open_] * 1e3
         mouth = open_[:, np.abs(yc) <= 0.02].sum() * cell
         rows.append((snap["time"], open_.sum() * cell, heights.mean() if heights.size else np.nan, mouth))

@@ -1,6 +1,6 @@
 """The roof test: does a bed hold the experiment's void with no gas? (issue 25, step 1)
 
-Usage: python validation/cold-model/roof.py CASE BED.h5 OUT_DIR [--set KEY=VALUE ...] [--time T] [--resume]
+Usage: python validation/cold-model/roof.py CASE BED.h5 OUT_DIR [--set KEY=VALUE ...] [--time T] [--resume | --as-is]
 
 Cuts the measured void (105.1 x 120 mm, `carve_void.py`) out of the settled bed BED.h5 of CASE (a preset
 or a calibrated case file), then steps the carved bed for T s (default 0.5) with no blast
@@ -11,7 +11,8 @@ Prints, every 50 ms, the open area inside the cut (bins of two beads below a sol
 the mouth's open area, and the verdict: the roof HOLDS if the open area at T keeps at least half of its
 first frame's and the mouth stays open (at least a quarter of its first area), else it FALLS.
 --resume continues a stopped test from OUT_DIR/run's last checkpoint (`tuyere run --resume`), or only
-reads a finished one, and gives its verdict. Writes OUT_DIR/carved.h5, OUT_DIR/run (a run folder: snapshots, frames.png) and OUT_DIR/roof.json.
+reads a finished one, and gives its verdict; --as-is gives the verdict of a stopped test at its last stored
+frame without running it on (a roof already down, say), its ``time_s`` that frame's. Writes OUT_DIR/carved.h5, OUT_DIR/run (a run folder: snapshots, frames.png) and OUT_DIR/roof.json.
 Cost: the DEM of the bed for T s (43 000 spheres: ~15 min of one core per 0.5 s, measured 2026-12-24).
 """
 
@@ -67,13 +68,16 @@ def main(argv: list[str]) -> None:
     keep = carve(case, centres, *VOID)
     n = int(keep.sum())
     run = out / "run"
-    if "--resume" in rest:
+    if "--as-is" in rest:
+        pass
+    elif "--resume" in rest:
         if json.loads((run / "summary.json").read_text()).get("stage") != "done":
             subprocess.run([sys.executable, "-m", "tuyere", "run", "--resume", str(run), "--quiet"], check=True)
     else:
         save_state(out / "carved.h5", carved_state(case, state, keep))
         run_test(case_spec, out, run, n, end, sets)
     rows = history(run, every=5)
+    end = rows[-1][0] if "--as-is" in rest else end
     result = {"case": case_spec, "bed": str(bed), "overrides": sets, "kept": n, "removed": int((~keep).sum()),
               "time_s": end, **verdict(rows)}
     (out / "roof.json").write_text(json.dumps(result, indent=1))
