@@ -84,7 +84,7 @@ def _section_void(s: dict) -> str:
 def _closure(c: dict | None) -> str:
     if not c:
         return '<p class="na">Closure check: not run.</p>'
-    mm = lambda v: H.fmt(None) if v is None else f"{1000 * v:.0f} mm"  # noqa: E731
+    mm = lambda v: H.fmt(None) if v is None else f"{1000 * v:.0f} mm"
     verdict = ('<b class="ok">a closed raceway</b>' if c["closed"] else
                '<b class="warn">not a closed raceway</b>: ' + H.esc("; ".join(c["failed"])))
     return (f"<p>Closure check (the void at P &gt; {c['level']:g} % under an intact bed surface, "
