@@ -19,6 +19,8 @@ from tuyere.io.snapshots import list_snapshots, read_particle_snapshot
 from tuyere.io.vtk import write_particles_vtp, write_vtr
 
 GAS_FIELDS = ("eps", "u", "p", "k", "epsilon_turb", "nu_t")
+#: the export's folder inside a run folder
+VTK_DIR = "vtk"
 
 
 def _pvd(entries) -> str:
@@ -33,7 +35,7 @@ def export_vtk(run_dir: str | Path, out_dir: str | Path | None = None) -> list[P
 
     run_dir = Path(run_dir)
     case = RunDir(run_dir).case()
-    out = Path(out_dir) if out_dir else run_dir / "vtk"
+    out = Path(out_dir) if out_dir else run_dir / VTK_DIR
     out.mkdir(parents=True, exist_ok=True)
     particles, gas = list_snapshots(run_dir, "p"), list_snapshots(run_dir, "g")
     if not particles and not gas:

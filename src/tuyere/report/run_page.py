@@ -21,6 +21,7 @@ from pathlib import Path
 
 from tuyere.errors import CaseError
 from tuyere.io import rundir
+from tuyere.io.export import VTK_DIR
 from tuyere.io.rundir import RunDir
 from tuyere.report import html as H
 
@@ -142,15 +143,15 @@ def _section_morphology(run: RunDir) -> str:
 
 
 def _section_files(run: RunDir) -> str:
-    files = [("summary.json", "the run's figures"), ("case.toml", "the resolved case"), ("log.txt", "the log"),
-             ("morphology/morphology.json", "the void at every level"), ("history.json", "the histories' data"),
-             ("fields/fields.npz", "the field maps' arrays"), ("vtk/particles.pvd", "ParaView: the particles"),
-             ("vtk/gas.pvd", "ParaView: the gas")]
+    files = [(rundir.SUMMARY, "the run's figures"), (rundir.CASE, "the resolved case"), (rundir.LOG, "the log"),
+             (f"{rundir.MORPHOLOGY_DIR}/morphology.json", "the void at every level"),
+             (rundir.HISTORY_DATA, "the histories' data"), (f"{rundir.FIELDS_DIR}/fields.npz", "the field maps' arrays"),
+             (f"{VTK_DIR}/particles.pvd", "ParaView: the particles"), (f"{VTK_DIR}/gas.pvd", "ParaView: the gas")]
     items = []
     for name, what in files:
         if (run / name).is_file():
             items.append(f'<li><a href="{H.esc(name)}">{H.esc(name)}</a>: {H.esc(what)}</li>')
-    vtk = "" if (run / "vtk" / "particles.pvd").is_file() else (
+    vtk = "" if (run / VTK_DIR / "particles.pvd").is_file() else (
         f"<p>No ParaView files yet: <code>tuyere export vtk {H.esc(run.path)}</code> writes them into "
         "<code>vtk/</code> beside this page.</p>")
     return "<h2>Files</h2><ul>" + "".join(items) + "</ul>" + vtk
