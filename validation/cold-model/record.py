@@ -66,7 +66,10 @@ def entry(run: Path, label: str, note: str) -> dict:
         "particles": summary.get("particles"),
         "run": str(run),
         "commit": commit,
-        "machine": "2-core AMD EPYC VM (KVM), one numba thread, beside other runs",
+        "bed_seed": case.particles.seed,
+        "machine": (f"{summary['provenance']['machine']['cpu']}, {summary['provenance']['machine']['cores']} cores "
+                    "(the run's provenance); one numba thread, beside other runs" if summary.get("provenance")
+                    else "2-core AMD EPYC VM (KVM), one numba thread, beside other runs"),
         "note": note,
     }
 
