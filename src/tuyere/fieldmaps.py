@@ -239,7 +239,7 @@ def write_fields(run_dir, case=None, *, time: float | None = None, z: float | No
                             "move it away first")
     res = run_maps(run_dir, case, time=time, z=z)
     view, void = View.from_case(case), void_boundary(run_dir)
-    when = (f"mean of {res['snapshots']} snapshots over {res['window_s'][0]:g}-{res['window_s'][1]:g} s"
+    when = (f"mean of {res['snapshots']} snapshots over {res['window_s'][0]:.4g}-{res['window_s'][1]:.4g} s"
             if res["window_s"] else f"t = {res['time_s']:.3f} s")
     when += ", over the slot's thickness" if z is None else f", at z = {z:g} m"
     try:

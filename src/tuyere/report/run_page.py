@@ -118,7 +118,7 @@ def _section_fields(run: RunDir) -> str:
         return ('<h2>The gas</h2><p class="na">no field maps (<code>tuyere fields '
                 f"{H.esc(run.path)}</code> draws them)</p>")
     meta = rundir.read_json(meta_path)
-    when = (f"the mean of {meta['snapshots']} gas snapshots over {meta['window_s'][0]:g}-{meta['window_s'][1]:g} s"
+    when = (f"the mean of {meta['snapshots']} gas snapshots over {meta['window_s'][0]:.4g}-{meta['window_s'][1]:.4g} s"
             if meta.get("window_s") else f"the gas snapshot at t = {meta['time_s']:.3f} s")
     figs = [H.image(run.fields_dir / m["file"], m["name"],
                     f"{m['label']} ({m['units']}), {m['min']:.4g} to {m['max']:.4g}" if m["min"] is not None
