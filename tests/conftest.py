@@ -36,3 +36,16 @@ def lock_holder():
             child.kill()
         child.wait()
         child.stdout.close()
+
+
+def blast_tiny(root, overrides, *, movie=False):
+    """A finished blast of `tiny` with ``overrides`` in ``root/run`` (its bed settled into the cache
+    ``root/cache``), as `tuyere run` leaves it; returns the run folder. For module-scoped fixtures."""
+    from tuyere import runner
+    from tuyere.case import load_case
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TUYERE_CACHE", str(root / "cache"))
+        runner.blast_case(load_case("tiny", overrides), root / "run", quiet=True, movie=movie)
+    return root / "run"
+

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from conftest import blast_tiny
 from tuyere.case import load_case
 from tuyere.cli import main
 from tuyere.errors import CaseError
@@ -25,13 +26,7 @@ BLAST = ["particles.count=300", "settle.max_time=1.5", "time.end=0.1", "time.che
 @pytest.fixture(scope="module")
 def blasted(tmp_path_factory):
     """A finished short blast with its movie, maps and page, as `tuyere run` leaves it."""
-    from tuyere import runner
-
-    root = tmp_path_factory.mktemp("page")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("TUYERE_CACHE", str(root / "cache"))
-        runner.blast_case(load_case("tiny", BLAST), root / "run", quiet=True, movie=True)
-    return root / "run"
+    return blast_tiny(tmp_path_factory.mktemp("page"), BLAST, movie=True)
 
 
 @pytest.fixture

@@ -35,7 +35,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from tuyere.errors import CaseError
-from tuyere.io.rundir import RunDir, atomic_path, write_json_atomic
+from tuyere.io.rundir import GAS_DIR, RunDir, atomic_path, write_json_atomic
 
 #: name -> (label, units, colour map)
 FIELDS = {
@@ -111,10 +111,9 @@ def _pairs(run_dir):
     """(gas snapshot, particle snapshot) pairs of a run, in time order, with their times."""
     from tuyere.io.snapshots import gas_snapshot_of, list_snapshots, snapshot_times
 
-    particles = list_snapshots(run_dir)
-    pairs = [(gas_snapshot_of(p), p) for p in particles if gas_snapshot_of(p).is_file()]
+    pairs = [(g, p) for p in list_snapshots(run_dir) if (g := gas_snapshot_of(p)).is_file()]
     if not pairs:
-        raise CaseError(f"{RunDir(run_dir).path / 'gas'}: no gas snapshots (g_NNNNNN.h5) beside the particle "
+        raise CaseError(f"{RunDir(run_dir).path / GAS_DIR}: no gas snapshots (g_NNNNNN.h5) beside the particle "
                         "snapshots; nothing to map")
     return pairs, snapshot_times([g for g, _ in pairs])
 
@@ -189,12 +188,11 @@ def draw_tuyere(ax, case):
                            zorder=3))
 
 
-def map_figure(path, name: str, data, x, y, case, view, *, when: str, void=None) -> Path:
-    """One map as PNG at ``path`` (atomically): the (nx, ny) ``data`` at cell centres ``x``, ``y`` (m),
-    with its colour bar and units, the tuyere and the void's boundary; PNG text: field, units, shape, time."""
+def map_figure(path, name: str, data, extent, case, view, *, when: str, void=None) -> Path:
+    """One map as PNG at ``path`` (atomically): the (nx, ny) ``data`` of the cells spanning ``extent``
+    (x0, x1, y0, y1, m), with its colour bar and units, the tuyere and the void's boundary; PNG text: field,
+    units, shape, time."""
     label, units, cmap = FIELDS[name]
-    dx, dy = x[1] - x[0] if len(x) > 1 else 1.0, y[1] - y[0] if len(y) > 1 else 1.0
-    extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
     aspect = (view.y1 - view.y0) / (view.x1 - view.x0)
     fig, ax = plt.subplots(figsize=(6.0, min(max(4.6 * aspect, 2.5), 9.0) + 0.9), dpi=DPI)
     finite = data[np.isfinite(data)]
@@ -246,10 +244,12 @@ def write_fields(run_dir, case=None, *, time: float | None = None, z: float | No
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise rundir.write_error(out, err) from None
+    (x0, y0), (dx, dy) = res["origin"][:2], res["spacing"][:2]
+    extent = (x0, x0 + len(res["x"]) * dx, y0, y0 + len(res["y"]) * dy)  # the cells' outer faces
     written, entries = [], []
     for n in names:
         m = res["maps"][n]
-        written.append(map_figure(out / f"{n}.png", n, m, res["x"], res["y"], case, view, when=when, void=void))
+        written.append(map_figure(out / f"{n}.png", n, m, extent, case, view, when=when, void=void))
         finite = m[np.isfinite(m)]
         label, units, _ = FIELDS[n]
         entries.append({"name": n, "label": label, "units": units, "shape": list(m.shape), "file": f"{n}.png",

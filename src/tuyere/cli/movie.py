@@ -65,7 +65,8 @@ def bench_movie(run_dir, case_name, frames, overrides, workers, as_json):
             n = frames or int(round(c.time.end / c.time.frame_interval)) + 1
             run_dir = stand_in_run(case_name, overrides, n, os.path.join(tmp, "run"))
         paths = snapshots_of(run_dir)
-        case = RunDir(run_dir).case()
+        run = RunDir(run_dir)
+        case, particles = run.case(), run.summary().get("particles")
         workers = workers or default_workers(len(paths))
         frames_dir = os.path.join(tmp, "frames")
         os.mkdir(frames_dir)
@@ -78,7 +79,7 @@ def bench_movie(run_dir, case_name, frames, overrides, workers, as_json):
         encode(frames, os.path.join(tmp, f"movie.{container}"), container=container)
         t2 = time.perf_counter()
     emit({"run": str(run_dir) if case_name is None else f"stand-in of {case_name}", "case": case.name,
-          "particles": int(RunDir(run_dir).summary().get("particles", 0)) if case_name is None else c.particles.count,
+          "particles": particles,
           "frames": len(frames), "render_s": round(t1 - t0, 3),
           "frames_per_s": round(len(frames) / (t1 - t0), 2), "encode_s": round(t2 - t1, 3), "container": container,
           "workers": workers, "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
