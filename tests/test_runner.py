@@ -249,6 +249,37 @@ def test_resume_of_a_blast_killed_at_a_checkpoint_is_bit_for_bit(killed, killed_
     assert s["momentum_to_gas_Ns"] == w["momentum_to_gas_Ns"]
 
 
+def test_a_finished_blast_extended_equals_the_longer_run_bit_for_bit(killed_run, tmp_path, capsys, monkeypatch):
+    """`tuyere run --resume DIR --set time.end=T`: a blast that ended at 0.04 s, blown on to 0.08 s,
+    is the blast that ran to 0.08 s in one go (its last checkpoint is written at its end)."""
+    monkeypatch.setenv("TUYERE_CACHE", str(killed_run / "cache"))
+    short = tmp_path / "short"
+    main(["run", "tiny", "--out", str(short), "--quiet", *[a for o in BLAST for a in ("--set", o)],
+          "--set", "time.end=0.04", "--set", "morphology.window=[0, 0.04]", "--no-movie"])
+    assert json.loads((short / "summary.json").read_text())["stage"] == "done"
+    code, err = _exit_and_err(["run", "--resume", str(short), "--quiet"], capsys)
+    assert code == 2 and "already complete" in err and "time.end" in err
+    for bad, words in ((["gas.cells=[8, 8, 1]"], "--set gas.cells: a resumed run takes only"),
+                       (["time.end=0.03", "--set", "morphology.window=[0, 0.03]"], "the run has reached t = 0.04 s")):
+        code, err = _exit_and_err(["run", "--resume", str(short), "--quiet", "--set", *bad], capsys)
+        assert code == 2 and words in err and err.count("\n") == 1
+    assert json.loads((short / "summary.json").read_text())["stage"] == "done"  # nothing changed by a refusal
+    main(["run", "--resume", str(short), "--quiet", "--no-movie", "--set", "time.end=0.08",
+          "--set", "morphology.window=[0, 0.08]"])
+    whole = killed_run / "whole"
+    for kind in ("p", "g"):
+        got, want = list_snapshots(short, kind), list_snapshots(whole, kind)
+        assert [p.name for p in got] == [p.name for p in want] and len(want) == 5
+        for a, b in zip(got, want):
+            _h5_equal(a, b)
+    s, w = (json.loads((d / "summary.json").read_text()) for d in (short, whole))
+    assert s["stage"] == "done" and s["simulated_s"] == w["simulated_s"]
+    assert s["bed_pressure_drop_pa"] == w["bed_pressure_drop_pa"]
+    assert s["momentum_to_gas_Ns"] == w["momentum_to_gas_Ns"]
+    assert s["void_depth_mm"] == w["void_depth_mm"] and s["void_height_mm"] == w["void_height_mm"]
+    assert "time.end 0.04 s -> 0.08 s" in (short / "log.txt").read_text()
+
+
 @pytest.mark.parametrize("name", ["particles_2.h5", "gas_2.h5", "solver_2.h5"])
 def test_damaged_checkpoint_file_is_refused_on_resume(killed, capsys, name):
     path = killed / "checkpoint" / name

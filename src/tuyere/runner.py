@@ -266,17 +266,31 @@ def settle_one(case: Case, path: str | Path) -> None:
         produced.replace(path)
 
 
-def resume(run_dir: str | Path, *, quiet: bool = False, movie: bool = False) -> dict:
+#: the keys a resumed run may change (`--set`): they act only after the last checkpoint
+EXTENDABLE = ("time.end", "morphology.")
+
+
+def resume(run_dir: str | Path, overrides: list[str] = (), *, quiet: bool = False, movie: bool = False) -> dict:
     """Continue a run from its last checkpoint; returns the summary. ``movie``: a blast ends with its
-    movie (`blast_case`)."""
+    movie (`blast_case`).
+
+    ``overrides`` (``key=value``, `EXTENDABLE` keys only) extend a blast: a later ``time.end``
+    continues a finished blast from its last checkpoint (written at its end) and measures the void
+    again, over a new ``morphology.window`` where given. The run is the one that was blown to the
+    new end in one go, bit for bit (`extend`).
+    """
     run_dir = Path(run_dir)
     if not RunDir(run_dir).is_run():
         raise CaseError(f"{run_dir}: not a tuyere run (no summary.json); --resume takes a run directory")
     case = RunDir(run_dir).case()
     summary = RunDir(run_dir).summary()
     stage, mode = summary.get("stage"), summary.get("mode", "settle-only")
+    if overrides:
+        case = extend(run_dir, case, summary, list(overrides))
+        stage = summary.get("stage")
     if stage == "done" or (stage == "settled" and mode == "settle-only"):
-        raise CaseError(f"{run_dir}: the run is already complete (stage '{stage}')")
+        raise CaseError(f"{run_dir}: the run is already complete (stage '{stage}'); "
+                        "--set time.end=T with a later T blows it on")
     if mode == "blast":
         return blast_case(case, run_dir, summary.get("settled_bed"), resume=True, quiet=quiet, movie=movie)
     ckpt = run_dir / SETTLE_CHECKPOINT
@@ -284,6 +298,42 @@ def resume(run_dir: str | Path, *, quiet: bool = False, movie: bool = False) -> 
     rundir.log(run_dir, f"resuming from {'checkpoint at t = %.4f s' % state.time if state else 'the start'}")
     _, summary = settle_bed(case, run_dir, quiet=quiet, state=state)
     return summary
+
+
+def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Case:
+    """The blast of ``run_dir`` with ``overrides`` (`EXTENDABLE` keys) written into its case.toml.
+
+    A finished blast (stage ``done``) goes back to stage ``blasting`` when ``time.end`` moves past
+    the time it reached. `CaseError` for any other key, a settle-only run, a scheduled blast (its
+    schedule sets the end) or an end before the time already simulated.
+    """
+    from tuyere.case import apply_overrides, case_from_dict, check_case, read_case_dict
+
+    keys = [item.partition("=")[0].strip() for item in overrides]
+    for key in keys:
+        if key != EXTENDABLE[0] and not key.startswith(EXTENDABLE[1]):
+            raise CaseError(f"--set {key}: a resumed run takes only time.end and morphology.* "
+                            "(any other key would change the run before its checkpoint)")
+    if summary.get("mode") != "blast":
+        raise CaseError(f"{run_dir}: --set with --resume extends a blast; this run is '{summary.get('mode')}'")
+    if EXTENDABLE[0] in keys and case.blast.schedule is not None:
+        raise CaseError(f"--set time.end: the run's blast.schedule sets its end; it cannot be extended")
+    layout = RunDir(run_dir)
+    data, _ = read_case_dict(layout.case_file)
+    new = case_from_dict(apply_overrides(data, overrides), f"{layout.case_file} with --set")
+    check_case(new, force=True)  # the step was checked, or forced, when the run was made
+    frames = rundir.read_json(layout.checkpoint_meta).get("frame", 0) if layout.checkpoint_meta.is_file() else 0
+    reached = max(float(summary.get("simulated_s", 0.0)), (frames - 1) * case.time.frame_interval)
+    if new.time.end <= reached and (summary.get("stage") == "done" or new.time.end != case.time.end):
+        raise CaseError(f"--set time.end={new.time.end:g}: the run has reached t = {reached:g} s; "
+                        "a later end expected")
+    RunDir(run_dir).write_case(new)
+    if new.time.end != case.time.end:
+        rundir.log(run_dir, f"time.end {case.time.end:g} s -> {new.time.end:g} s")
+    if summary.get("stage") == "done":
+        rundir.update_summary(run_dir, stage="blasting")
+        summary["stage"] = "blasting"
+    return new
 
 
 def summary_line(summary: dict) -> str:

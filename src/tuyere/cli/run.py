@@ -23,7 +23,9 @@ from tuyere.cli.options import emit, force_option, json_option, quiet_option, se
 @click.option("--out", type=click.Path(file_okay=False), help="Run directory (default: a new folder under ./runs/).")
 @click.option("--bed", type=click.Path(dir_okay=False), metavar="FILE",
               help="Blast from this settled bed (e.g. a sweep's settled/settled.h5) instead of the case's own.")
-@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), help="Continue the run in this directory from its last checkpoint.")
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False),
+              help="Continue the run in this directory from its last checkpoint; with --set time.end=T "
+                   "(and morphology.*), blow a finished blast on to T.")
 @click.option("--no-movie", is_flag=True, help="Do not render the blast's movie at the end (tuyere movie RUN does).")
 @quiet_option
 @json_option
@@ -41,7 +43,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, qui
     if resume_dir:
         if case or bed:
             raise CaseError("--resume DIR takes no CASE or --bed: the run directory holds its case and bed")
-        summary = runner.resume(resume_dir, quiet=quiet, movie=not no_movie)
+        summary = runner.resume(resume_dir, overrides, quiet=quiet, movie=not no_movie)
         run_dir = Path(resume_dir)
     else:
         if not case:
