@@ -144,6 +144,40 @@ def test_list_rebuilds_only_when_a_particle_moved_half_the_skin():
     assert st.builds == 2
 
 
+def test_a_build_whose_scan_range_outgrows_its_buffer_lists_the_same_pairs():
+    """The build scans `SCAN_RANGES` ranges of rows, each into a buffer of about twice its share of
+    the list. A dense cluster of 1000 spheres among 63 000 apart puts all the pairs in the first range;
+    with a list just long enough it outgrows its buffer and is scanned again straight into the list:
+    the pairs are those of a roomy list, row for row, and those a k-d tree finds."""
+    from tuyere.particles import _kernels
+
+    r, skin = 0.01, 0.002
+    walls = [Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=0.5)]
+    s = DEMSystem.create(1e-5, lo=(0, 0, 0), hi=(2.4, 0.9, 0.9), radius_max=r, shear_modulus=1e7,
+                         poisson_ratio=0.21, restitution=0.5, friction=0.5, walls=walls, skin=skin,
+                         gravity=(0, 0, 0))
+    k = np.arange(10)
+    cluster = 0.011 + 0.0199 * np.stack(np.meshgrid(k, k, k, indexing="ij"), -1).reshape(-1, 3)  # touching
+    apart = np.stack(np.meshgrid(0.3 + 0.03 * np.arange(70), 0.015 + 0.03 * np.arange(30),
+                                 0.015 + 0.03 * np.arange(30), indexing="ij"), -1).reshape(-1, 3)
+    pos = np.concatenate([cluster, apart])
+    pairs = cKDTree(pos).query_pairs(2 * r + skin)
+    assert _kernels.SCAN_RANGES * len(cluster) <= len(pos)  # the cluster's rows lie in the first range
+    roomy, tight = s.new_state(pos, r, 1000.0), s.new_state(pos, r, 1000.0, capacity=len(pairs) + 10)
+    cap = min(len(pairs) + 10, 2 * ((len(pairs) + 10) // _kernels.SCAN_RANGES) + 1024)
+    assert len(pairs) > cap  # the first range cannot hold its pairs
+    for st in (roomy, tight):
+        s.prepare(st)
+        assert st.builds == 1 and st.n_pairs == len(pairs)
+    assert tight.neighbours.shape[0] == len(pairs) + 10  # it fitted: no reallocation, the fallback scan
+    m = roomy.n_pairs
+    assert np.array_equal(roomy.offsets, tight.offsets)
+    assert np.array_equal(roomy.neighbours[:m], tight.neighbours[:m])
+    rows = np.repeat(np.arange(tight.count), np.diff(tight.offsets))
+    found = {tuple(sorted(p)) for p in zip(tight.ids[rows], tight.ids[tight.neighbours[:m]])}
+    assert found == pairs
+
+
 def test_bed_statistics_of_a_cubic_lattice():
     # spheres on a simple cubic lattice, spacing a just below d (every neighbour in contact)
     d = 0.02

@@ -317,7 +317,7 @@ def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Ca
     if summary.get("mode") != "blast":
         raise CaseError(f"{run_dir}: --set with --resume extends a blast; this run is '{summary.get('mode')}'")
     if EXTENDABLE[0] in keys and case.blast.schedule is not None:
-        raise CaseError(f"--set time.end: the run's blast.schedule sets its end; it cannot be extended")
+        raise CaseError("--set time.end: the run's blast.schedule sets its end; it cannot be extended")
     layout = RunDir(run_dir)
     data, _ = read_case_dict(layout.case_file)
     new = case_from_dict(apply_overrides(data, overrides), f"{layout.case_file} with --set")

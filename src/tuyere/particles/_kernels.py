@@ -507,33 +507,29 @@ def _cell_of(x, y, z, grid):
     return ix, iy, iz
 
 
-@njit(parallel=True, **_OPT)
-def _scan_pairs(ps, rs, bs, cells, cstart, grid, fill, offsets, nbr, counts):
-    """Candidate pairs (a, b > a) within R_a + R_b + skin, sorted order, but
-    none of two sub-spheres of one clump (bs: the clump of each sorted row, or
-    empty for spheres).
+#: row ranges of the list build's parallel scan (a constant, so that the build is the same at any thread count)
+SCAN_RANGES = 64
 
-    fill=False: counts[a] = number of pairs of row a. fill=True: writes the
-    b's of row a into nbr[offsets[a]:offsets[a+1]].
+
+@njit(**_OPT)
+def _scan_range(ps, rs, bs, cells, cstart, grid, zoff, lo, hi, out, k0, limit, counts):
+    """Candidate pairs (a, b > a) of the sorted rows lo:hi within R_a + R_b + skin, but none of two
+    sub-spheres of one clump (bs: the clump of each sorted row, or empty for spheres).
+
+    counts[a] = the pairs of row a; the b's go to out[k0:], row after row, while they fit below
+    ``limit`` (the rest are only counted). Returns the end k0 + sum(counts[lo:hi]).
     """
-    n = ps.shape[0]
     clumps = bs.shape[0] > 0
     nx, ny, nz = grid.shape[0], grid.shape[1], grid.shape[2]
     skin, lz = grid.skin, grid.period
-    if nz >= 3:
-        zoff = np.array([-1, 0, 1])
-    elif nz == 2:
-        zoff = np.array([0, 1])
-    else:
-        zoff = np.array([0])
-    for a in prange(n):
+    k = k0
+    for a in range(lo, hi):
         c = cells[a]
         iz = c % nz
         iy = (c // nz) % ny
         ix = c // (nz * ny)
         xa, ya, za, ra = ps[a, 0], ps[a, 1], ps[a, 2], rs[a]
-        k = offsets[a] if fill else 0
-        cnt = 0
+        k_row = k
         for jx in range(max(ix - 1, 0), min(ix + 2, nx)):
             for jy in range(max(iy - 1, 0), min(iy + 2, ny)):
                 for q in range(zoff.shape[0]):
@@ -547,11 +543,33 @@ def _scan_pairs(ps, rs, bs, cells, cstart, grid, fill, offsets, nbr, counts):
                         if dx * dx + dy * dy + dz * dz < cut * cut:
                             if clumps and bs[a] == bs[b]:
                                 continue
-                            if fill:
-                                nbr[k + cnt] = b
-                            cnt += 1
-        if not fill:
-            counts[a] = cnt
+                            if k < limit:
+                                out[k] = b
+                            k += 1
+        counts[a] = k - k_row
+    return k
+
+
+@njit(parallel=True, **_OPT)
+def _scan(ps, rs, bs, cells, cstart, grid, zoff, bounds, out, which, start, limit, counts, end):
+    """`_scan_range` of the row ranges bounds[r]:bounds[r + 1] in parallel: range r writes
+    out[which[r], start[r]:limit[r]] (a row of ``out`` each, or all into one) and its end goes to end[r]."""
+    for r in prange(bounds.shape[0] - 1):
+        end[r] = _scan_range(ps, rs, bs, cells, cstart, grid, zoff, bounds[r], bounds[r + 1], out[which[r]],
+                             start[r], limit[r], counts)
+
+
+@njit(**_OPT)
+def _copy_range(src, n, dst, k0):
+    for k in range(n):
+        dst[k0 + k] = src[k]
+
+
+@njit(parallel=True, **_OPT)
+def _place_ranges(buffers, used, bounds, offsets, nbr):
+    """Range r's buffered pairs (buffers[r, :used[r]]) into nbr from offsets[bounds[r]]."""
+    for r in prange(used.shape[0]):
+        _copy_range(buffers[r], used[r], nbr, offsets[bounds[r]])
 
 
 @njit(**_OPT)
@@ -631,6 +649,32 @@ def _permute(p, order):
 
 
 @njit(**_OPT)
+def _near_walls_range(p, wall_flags, walls, grid, lo, hi):
+    pos, rad, wall_shear, lz, skin = p.position, p.radius, p.wall_shear, grid.period, grid.skin
+    for a in range(lo, hi):
+        flags = 0
+        for w in range(wall_shear.shape[1]):
+            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
+            if d - rad[a] < skin:
+                flags |= 1 << w
+            else:
+                wall_shear[a, w, 0] = 0.0
+                wall_shear[a, w, 1] = 0.0
+                wall_shear[a, w, 2] = 0.0
+        wall_flags[a] = flags
+        for k in range(3):
+            p.reference_position[a, k] = pos[a, k]
+
+
+@njit(parallel=True, **_OPT)
+def _near_walls(p, wall_flags, walls, grid, bounds):
+    """Bit w of wall_flags[a]: wall w within skin of sphere a until the next build (the spring of a
+    wall out of reach reset); the reference positions of the drift check. Rows in bounds' ranges."""
+    for r in prange(bounds.shape[0] - 1):
+        _near_walls_range(p, wall_flags, walls, grid, bounds[r], bounds[r + 1])
+
+
+@njit(**_OPT)
 def rebuild(p, nl, walls, grid):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
@@ -641,7 +685,7 @@ def rebuild(p, nl, walls, grid):
     """
     pos, rad = p.position, p.radius
     offsets, nbr, shear = nl.offsets, nl.neighbours, nl.shear
-    lz, skin = grid.period, grid.skin
+    lz = grid.period
     n = pos.shape[0]
     z0 = grid.origin[2]
     for i in range(n):
@@ -678,11 +722,20 @@ def rebuild(p, nl, walls, grid):
     bs = np.empty(p.body.shape[0], np.int64)
     for a in range(bs.shape[0]):
         bs[a] = p.body[order[a]]
-    counts = np.zeros(n, np.int64)
-    _scan_pairs(ps, rs, bs, cs, cstart, grid, False, offsets, nbr, counts)
+    nz = shape[2]
+    zoff = np.array([-1, 0, 1]) if nz >= 3 else (np.array([0, 1]) if nz == 2 else np.array([0]))
+    # one scan: R ranges of rows, each into its own buffer (sized for twice its share of the list)
+    nr = SCAN_RANGES
+    bounds = particle_chunks(n, nr)
+    cap = min(nbr.shape[0], 2 * (nbr.shape[0] // nr) + 1024)
+    buffers = np.empty((nr, cap), np.int32)
+    counts = np.empty(n, np.int64)
+    used = np.empty(nr, np.int64)
+    _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, buffers, np.arange(nr), np.zeros(nr, np.int64),
+          np.full(nr, cap, np.int64), counts, used)
     total = 0
-    for a in range(n):
-        total += counts[a]
+    for r in range(nr):
+        total += used[r]
     if total > nbr.shape[0]:
         return Status.OVERFLOW, total
     _permute(p, order)
@@ -694,22 +747,13 @@ def rebuild(p, nl, walls, grid):
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    _scan_pairs(ps, rs, bs, cs, cstart, grid, True, offsets, nbr, counts)
+    if used.max() <= cap:
+        _place_ranges(buffers, used, bounds, offsets, nbr)
+    else:  # a range outgrew its buffer: scan again, straight into the list
+        _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, nbr.reshape((1, nbr.shape[0])), np.zeros(nr, np.int64),
+              offsets[bounds[:-1]], offsets[bounds[1:]], counts, used)
     _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
-    # walls within reach until the next build
-    wall_shear, wall_flags = p.wall_shear, nl.wall_flags
-    for a in range(n):
-        flags = 0
-        for w in range(wall_shear.shape[1]):
-            d, _ = _wall_gap(walls, w, pos[a, 0], pos[a, 1], pos[a, 2], lz)
-            if d - rad[a] < skin:
-                flags |= 1 << w
-            else:
-                wall_shear[a, w, 0] = 0.0
-                wall_shear[a, w, 1] = 0.0
-                wall_shear[a, w, 2] = 0.0
-        wall_flags[a] = flags
-    p.reference_position[:, :] = pos
+    _near_walls(p, nl.wall_flags, walls, grid, bounds)
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
     nc = chunk.shape[0] - 1
