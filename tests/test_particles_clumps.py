@@ -141,6 +141,18 @@ def test_a_one_sphere_clump_moves_as_a_sphere():
     assert rising  # it did bounce on the floor
 
 
+def test_spheres_and_clumps_share_one_compiled_force_kernel():
+    """A prange index (unsigned in the gufunc, signed where numba first types the loop) or a literal
+    argument compiled the pair loop and the force kernels once more each; after sphere and clump steps
+    each has one signature."""
+    from tuyere.particles import _kernels
+
+    test_a_one_sphere_clump_moves_as_a_sphere()
+    for kernel in (_kernels._pair_chunk, _kernels._total_range, _kernels._kick_drift_range, _kernels.forces,
+                   _kernels.particle_chunks):
+        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+
+
 def _bed(system, n_side=4, seed=0):
     """n_side^3 dimers on a lattice 3.4 R apart in a corner of the box (their bounding spheres, 1.6 R,
     clear), moving at random."""

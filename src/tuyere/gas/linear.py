@@ -33,8 +33,9 @@ from numba import njit, prange
 #: faster with serial products on the project's 2 shared cores (docs/gas.md), where a parallel
 #: region waits for a core another job holds; larger grids split their products
 PARALLEL_ROWS = 100_000
-#: what `product` writes: y = M x, y += M x, y = base - M x
-SET, ADD, RESIDUAL = 0, 1, 2
+#: what `product` writes: y = M x, y += M x, y = base - M x. NumPy integers, not Python ones: in
+#: compiled code a Python int is a literal type, and each mode compiled the products once more
+SET, ADD, RESIDUAL = np.int64(0), np.int64(1), np.int64(2)
 
 
 @njit(cache=True, inline="always")

@@ -225,7 +225,7 @@ def body_forces(p, bodies, chunk, dmax, gravity, dt, z0, lz, kicks):
 @njit(**_OPT)
 def forces(p, nl, work, system, bodies, chunk, dmax, gravity, dt_inc, kicks):
     """The sub-spheres' contact forces (``system`` without gravity), then the bodies' (`body_forces`)."""
-    _kernels.forces(p, nl, work, system, dt_inc, 0)
+    _kernels.forces(p, nl, work, system, dt_inc, np.int64(0))  # no kick: a literal 0 would compile forces again
     dt, grid = system.dt, system.grid
     body_forces(p, bodies, chunk, dmax, gravity, dt, grid.origin[2], grid.period, kicks)
 

@@ -725,7 +725,7 @@ def rebuild(p, nl, walls, grid):
     nz = shape[2]
     zoff = np.array([-1, 0, 1]) if nz >= 3 else (np.array([0, 1]) if nz == 2 else np.array([0]))
     # one scan: R ranges of rows, each into its own buffer (sized for twice its share of the list)
-    nr = SCAN_RANGES
+    nr = np.int64(SCAN_RANGES)  # not a literal: particle_chunks keeps one signature
     bounds = particle_chunks(n, nr)
     cap = min(nbr.shape[0], 2 * (nbr.shape[0] // nr) + 1024)
     buffers = np.empty((nr, cap), np.int32)
@@ -780,7 +780,7 @@ def rebuild(p, nl, walls, grid):
 def _pair_forces(p, nl, work, law, lz, dt, dt_inc):
     """Pair forces and torques into the chunk buffers (see the module docstring)."""
     for c in prange(nl.chunk.shape[0] - 1):
-        _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc)
+        _pair_chunk(p, nl, work, np.int64(c), law, lz, dt, dt_inc)  # signed: one signature (below)
 
 
 @njit(**_OPT)
@@ -907,7 +907,7 @@ def _total_forces(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks):
     opening half kick of the next step and its drift (max_drift as in `_kick_drift`).
     """
     for q in prange(work.particle_chunk.shape[0] - 1):
-        _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q)
+        _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, np.int64(q))
 
 
 @njit(**_OPT)
@@ -998,7 +998,7 @@ def wall_loads(p, nl, walls, lz, out):
 def _kick_drift(p, work, dt):
     """The opening half kick and drift of every particle; work.max_drift per range."""
     for q in prange(work.particle_chunk.shape[0] - 1):
-        _kick_drift_range(p, work, q, dt)
+        _kick_drift_range(p, work, np.int64(q), dt)
 
 
 @njit(**_OPT)
