@@ -278,6 +278,8 @@ def test_a_finished_blast_extended_equals_the_longer_run_bit_for_bit(killed_run,
     assert s["momentum_to_gas_Ns"] == w["momentum_to_gas_Ns"]
     assert s["void_depth_mm"] == w["void_depth_mm"] and s["void_height_mm"] == w["void_height_mm"]
     assert "time.end 0.04 s -> 0.08 s" in (short / "log.txt").read_text()
+    (ext,) = s["extended"]
+    assert ext["from_s"] == pytest.approx(0.04) and ext["to_s"] == 0.08 and "commit" in ext["provenance"]
 
 
 @pytest.mark.parametrize("name", ["particles_2.h5", "gas_2.h5", "solver_2.h5"])

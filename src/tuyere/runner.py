@@ -304,7 +304,8 @@ def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Ca
     """The blast of ``run_dir`` with ``overrides`` (`EXTENDABLE` keys) written into its case.toml.
 
     A finished blast (stage ``done``) goes back to stage ``blasting`` when ``time.end`` moves past
-    the time it reached. `CaseError` for any other key, a settle-only run, a scheduled blast (its
+    the time it reached; summary.json's ``extended`` lists each change of the end with the
+    provenance of the code that made it. `CaseError` for any other key, a settle-only run, a scheduled blast (its
     schedule sets the end) or an end before the time already simulated.
     """
     from tuyere.case import apply_overrides, case_from_dict, check_case, read_case_dict
@@ -329,7 +330,11 @@ def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Ca
                         "a later end expected")
     RunDir(run_dir).write_case(new)
     if new.time.end != case.time.end:
+        from tuyere.machine import provenance
+
         rundir.log(run_dir, f"time.end {case.time.end:g} s -> {new.time.end:g} s")
+        rundir.update_summary(run_dir, extended=summary.get("extended", []) + [
+            {"from_s": reached, "to_s": new.time.end, "provenance": provenance()}])
     if summary.get("stage") == "done":
         rundir.update_summary(run_dir, stage="blasting")
         summary["stage"] = "blasting"
