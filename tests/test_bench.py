@@ -1,4 +1,5 @@
-"""`tuyere bench coupled --from RUN`: the timed segment starts at the run's last checkpoint."""
+"""`tuyere bench coupled --from RUN`: the timed segment starts at the run's last checkpoint; `tuyere bench dem
+--bed FILE` times a given bed."""
 
 import json
 
@@ -31,3 +32,21 @@ def test_bench_coupled_from_a_folder_without_checkpoint_is_one_line(tmp_path, ca
     assert err.value.code == 2
     msg = capsys.readouterr().err
     assert "no checkpoint" in msg and msg.count("\n") == 1
+
+
+def test_bench_dem_times_the_bed_it_is_given_and_refuses_another_cases(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
+    main(["run", "tiny", "--settle-only", "--out", str(tmp_path / "bed"), "--quiet", *SMALL])
+    capsys.readouterr()
+    bed = tmp_path / "bed" / "settled.h5"
+    (tmp_path / "cache").rename(tmp_path / "gone")  # no cached bed: it must not settle one
+    main(["bench", "dem", "--case", "tiny", *SMALL, "--bed", str(bed), "--steps", "20", "--json"])
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["particles"] == 300 and rep["steps"] == 20 and rep["particle_steps_per_s"] > 0
+    assert not (tmp_path / "cache").exists()
+    for args, words in ((["--bed", str(tmp_path / "none.h5")], "no such file"),
+                        (["--bed", str(bed), "--set", "particles.count=400"], "settled.h5")):
+        with pytest.raises(SystemExit) as err:
+            main(["bench", "dem", "--case", "tiny", *SMALL, *args, "--steps", "20", "--json"])
+        msg = capsys.readouterr().err
+        assert err.value.code == 2 and words in msg and msg.count("\n") == 1

@@ -163,9 +163,12 @@ def demo_lines(summary: dict, closure: dict) -> list[str]:
 @click.option("--steps", default=1000, type=click.IntRange(min=1), show_default=True, help="Timed steps at dem.step.")
 @click.option("--shape", default=None, help="A clump template (tuyere shapes): the case's bed as clumps of the "
               "same number of spheres, their largest sub-sphere the case's sphere.")
+@click.option("--bed", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Time this settled bed of the case (e.g. a run's settled bed, or one the cache kept for an "
+                   "older build) instead of the cached one.")
 @quiet_option
 @json_option
-def bench_dem(case_name, overrides, steps, shape, quiet, as_json):
+def bench_dem(case_name, overrides, steps, shape, bed, quiet, as_json):
     """Time the DEM on a settled bed (settled once and cached): particle-steps per second (and sub-sphere-steps
     per second of clumps)."""
     from tuyere.particles.bench import bench_dem as run_bench
@@ -175,7 +178,9 @@ def bench_dem(case_name, overrides, steps, shape, quiet, as_json):
         from tuyere.particles.bench import clump_case
 
         c = clump_case(c, shape)
-    state = runner.cached_settled_bed(c, quiet=quiet or as_json)
+    if bed is not None and not Path(bed).is_file():
+        raise CaseError(f"--bed {bed}: no such file")
+    state = runner.load_bed(c, bed) if bed else runner.cached_settled_bed(c, quiet=quiet or as_json)
     result = {"case": c.name, **run_bench(c, steps=steps, settled_state=state), "machine": machine_info()}
     emit(result, as_json)
 
