@@ -7,7 +7,7 @@ entry to the list "beads" of the record (default docs/validation/cold-model.json
 top-level sphere entry as it is: the shape (template, aspect), the contact's rolling friction, the
 cohesion law and its value with the Bond number it gives (`tuyere.particles.cohesion.bond_number`), the
 blast, the void at P > 50 % with its 95 % intervals, h/d, the window, the blast's wall time, the bed's
-median pressure drop over the window, the commit and the machine. An entry of the same label is refused unless
+median pressure drop over the window, the commit that ran it (summary.json's provenance) and the machine. An entry of the same label is refused unless
 --replace.
 """
 
@@ -39,8 +39,9 @@ def entry(run: Path, label: str, note: str) -> dict:
     d, h = row["void_depth_mm_p50"], row["void_height_mm_p50"]
     t0, t1 = case.morphology.window
     dp = [p for t, p in summary.get("bed_pressure_drop_pa", []) if t0 <= t <= t1]
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent).stdout.strip()
+    made = summary.get("provenance", {}).get("commit")  # the code that ran it; else the code recording it
+    commit = made[:7] + ("+dirty" if made.endswith("+dirty") else "") if made else subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).parent).stdout.strip()
     return {
         "label": label,
         "shape": case.particles.shape,
