@@ -18,7 +18,7 @@ def test_bench_coupled_from_a_runs_checkpoint(tmp_path, capsys, monkeypatch):
     capsys.readouterr()
     main(["bench", "coupled", "--from", str(run), "--simulated", "0.01", "--json"])
     rep = json.loads(capsys.readouterr().out)
-    assert rep["particles"] == 300 and rep["case"] == "tiny"
+    assert rep["particles"] == 300 and rep["case"] == "tiny" and rep["threads"] >= 1
     assert abs(rep["from_s"] - 0.04) < 1e-9  # the blast's end: its last checkpoint
     assert rep["simulated_s"] >= 0.01 and rep["coupling_steps"] >= 1 and rep["wall_s"] > 0
     assert rep["projected_wall_s_for_0.04s"] == rep["wall_s"] / rep["simulated_s"] * 0.04

@@ -214,6 +214,8 @@ def bench_coupled(case_name, overrides, from_run, simulated, quiet, as_json):
     """Time a segment of the coupled blast, from the settled bed or a run's checkpoint; projects the full blast."""
     import time
 
+    import numba
+
     from tuyere.blast import BlastRun
     from tuyere.coupling.stepper import CoupledStepper
 
@@ -231,6 +233,9 @@ def bench_coupled(case_name, overrides, from_run, simulated, quiet, as_json):
             raise CaseError(f"--from {from_run}: no checkpoint to start from (checkpoint/checkpoint.json)")
         stepper = blast.stepper
         simulated = 0.2 if simulated is None else simulated
+    # the pair loop in as many chunks as there are threads (a bed keeps the count it was made with, and a
+    # run on one thread would time a serial pair loop; `ParticleState.with_chunks`)
+    particles = particles.with_chunks(numba.get_num_threads())
     t_from = gas.time
     t0 = time.perf_counter()
     gas = stepper.advance(particles, gas)  # compiles and builds the solver
@@ -244,7 +249,7 @@ def bench_coupled(case_name, overrides, from_run, simulated, quiet, as_json):
     sim = gas.time - t_start
     result = {
         "case": c.name, "particles": int(particles.count), "cells": int(stepper.grid.cells),
-        "blast_velocity_m_s": c.blast.velocity, "from_s": t_from, "simulated_s": sim, "coupling_steps": steps,
+        "threads": numba.get_num_threads(), "blast_velocity_m_s": c.blast.velocity, "from_s": t_from, "simulated_s": sim, "coupling_steps": steps,
         "dem_steps": int(round(sim / stepper.dem.dt)), "wall_s": wall, "warmup_s": warm_s,
         f"projected_wall_s_for_{c.time.end:g}s": wall / sim * c.time.end,
         "bed_pressure_drop_pa": float(stepper.gas.pressure_drop(gas)), "machine": machine_info(),
