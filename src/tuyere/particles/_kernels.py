@@ -507,8 +507,11 @@ def _cell_of(x, y, z, grid):
     return ix, iy, iz
 
 
-#: row ranges of the list build's parallel scan (a constant, so that the build is the same at any thread count)
+#: row ranges of the list build's scan (a constant, so that the build is the same at any thread count)
 SCAN_RANGES = 64
+#: beds of fewer spheres build their list on one thread (the same list): their build is short, and a
+#: parallel region costs ~0.5 ms to start, far more where the other core is busy (docs/dem.md)
+PARALLEL_BUILD_FROM = 20_000
 
 
 @njit(**_OPT)
@@ -560,15 +563,23 @@ def _scan(ps, rs, bs, cells, cstart, grid, zoff, bounds, out, which, start, limi
 
 
 @njit(**_OPT)
+def _scan_serial(ps, rs, bs, cells, cstart, grid, zoff, bounds, out, which, start, limit, counts, end):
+    """`_scan` on one thread."""
+    for r in range(bounds.shape[0] - 1):
+        end[r] = _scan_range(ps, rs, bs, cells, cstart, grid, zoff, bounds[r], bounds[r + 1], out[which[r]],
+                             start[r], limit[r], counts)
+
+
+@njit(**_OPT)
 def _copy_range(src, n, dst, k0):
     for k in range(n):
         dst[k0 + k] = src[k]
 
 
-@njit(parallel=True, **_OPT)
+@njit(**_OPT)
 def _place_ranges(buffers, used, bounds, offsets, nbr):
-    """Range r's buffered pairs (buffers[r, :used[r]]) into nbr from offsets[bounds[r]]."""
-    for r in prange(used.shape[0]):
+    """Range r's buffered pairs (buffers[r, :used[r]]) into nbr from offsets[bounds[r]] (a copy: serial)."""
+    for r in range(used.shape[0]):
         _copy_range(buffers[r], used[r], nbr, offsets[bounds[r]])
 
 
@@ -580,13 +591,12 @@ def _find(old_off, old_nbr, p, q):
     return -1
 
 
-@njit(parallel=True, **_OPT)
-def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
-    """Carry the tangential springs over to the new list: the pair (a, b) of
-    the new order was (order[a], order[b]) in the old one, stored in either
-    row; the spring of i relative to j flips sign with the order."""
-    n = order.shape[0]
-    for a in prange(n):
+@njit(**_OPT)
+def _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, lo, hi):
+    """Carry the tangential springs of rows lo:hi over to the new list: the pair (a, b) of the new
+    order was (order[a], order[b]) in the old one, stored in either row; the spring of i relative to j
+    flips sign with the order."""
+    for a in range(lo, hi):
         p = order[a]
         for k in range(offsets[a], offsets[a + 1]):
             q = order[nbr[k]]
@@ -605,6 +615,13 @@ def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear):
                 shear[k, 0] = 0.0
                 shear[k, 1] = 0.0
                 shear[k, 2] = 0.0
+
+
+@njit(parallel=True, **_OPT)
+def _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear, bounds):
+    """`_transfer_range` over the row ranges of ``bounds`` in parallel."""
+    for r in prange(bounds.shape[0] - 1):
+        _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, bounds[r], bounds[r + 1])
 
 
 @njit(**_OPT)
@@ -731,8 +748,13 @@ def rebuild(p, nl, walls, grid):
     buffers = np.empty((nr, cap), np.int32)
     counts = np.empty(n, np.int64)
     used = np.empty(nr, np.int64)
-    _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, buffers, np.arange(nr), np.zeros(nr, np.int64),
-          np.full(nr, cap, np.int64), counts, used)
+    parallel = n >= PARALLEL_BUILD_FROM
+    scan = (ps, rs, bs, cs, cstart, grid, zoff, bounds, buffers, np.arange(nr), np.zeros(nr, np.int64),
+            np.full(nr, cap, np.int64), counts, used)
+    if parallel:
+        _scan(*scan)
+    else:
+        _scan_serial(*scan)
     total = 0
     for r in range(nr):
         total += used[r]
@@ -750,10 +772,18 @@ def rebuild(p, nl, walls, grid):
     if used.max() <= cap:
         _place_ranges(buffers, used, bounds, offsets, nbr)
     else:  # a range outgrew its buffer: scan again, straight into the list
-        _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, nbr.reshape((1, nbr.shape[0])), np.zeros(nr, np.int64),
-              offsets[bounds[:-1]], offsets[bounds[1:]], counts, used)
-    _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear)
-    _near_walls(p, nl.wall_flags, walls, grid, bounds)
+        scan = (ps, rs, bs, cs, cstart, grid, zoff, bounds, nbr.reshape((1, nbr.shape[0])), np.zeros(nr, np.int64),
+                offsets[bounds[:-1]], offsets[bounds[1:]], counts, used)
+        if parallel:
+            _scan(*scan)
+        else:
+            _scan_serial(*scan)
+    if parallel:
+        _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear, bounds)
+        _near_walls(p, nl.wall_flags, walls, grid, bounds)
+    else:
+        _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, 0, n)
+        _near_walls_range(p, nl.wall_flags, walls, grid, 0, n)
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
     nc = chunk.shape[0] - 1
