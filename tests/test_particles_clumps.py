@@ -149,7 +149,7 @@ def test_spheres_and_clumps_share_one_compiled_force_kernel():
 
     test_a_one_sphere_clump_moves_as_a_sphere()
     for kernel in (_kernels._pair_chunk, _kernels._total_range, _kernels._kick_drift_range, _kernels.forces,
-                   _kernels.particle_chunks):
+                   _kernels.particle_chunks, _kernels._transfer_range, _kernels._near_walls_range):
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
 
 

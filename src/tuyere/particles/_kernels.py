@@ -782,8 +782,8 @@ def rebuild(p, nl, walls, grid):
         _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear, bounds)
         _near_walls(p, nl.wall_flags, walls, grid, bounds)
     else:
-        _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, 0, n)
-        _near_walls_range(p, nl.wall_flags, walls, grid, 0, n)
+        _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, np.int64(0), n)
+        _near_walls_range(p, nl.wall_flags, walls, grid, np.int64(0), n)  # (not literal 0s: one signature)
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
     nc = chunk.shape[0] - 1
