@@ -563,27 +563,6 @@ def _scan(ps, rs, bs, cells, cstart, grid, zoff, bounds, out, which, start, limi
 
 
 @njit(**_OPT)
-def _scan_serial(ps, rs, bs, cells, cstart, grid, zoff, bounds, out, which, start, limit, counts, end):
-    """`_scan` on one thread."""
-    for r in range(bounds.shape[0] - 1):
-        end[r] = _scan_range(ps, rs, bs, cells, cstart, grid, zoff, bounds[r], bounds[r + 1], out[which[r]],
-                             start[r], limit[r], counts)
-
-
-@njit(**_OPT)
-def _copy_range(src, n, dst, k0):
-    for k in range(n):
-        dst[k0 + k] = src[k]
-
-
-@njit(**_OPT)
-def _place_ranges(buffers, used, bounds, offsets, nbr):
-    """Range r's buffered pairs (buffers[r, :used[r]]) into nbr from offsets[bounds[r]] (a copy: serial)."""
-    for r in range(used.shape[0]):
-        _copy_range(buffers[r], used[r], nbr, offsets[bounds[r]])
-
-
-@njit(**_OPT)
 def _find(old_off, old_nbr, p, q):
     for k in range(old_off[p], old_off[p + 1]):
         if old_nbr[k] == q:
@@ -749,12 +728,13 @@ def rebuild(p, nl, walls, grid):
     counts = np.empty(n, np.int64)
     used = np.empty(nr, np.int64)
     parallel = n >= PARALLEL_BUILD_FROM
-    scan = (ps, rs, bs, cs, cstart, grid, zoff, bounds, buffers, np.arange(nr), np.zeros(nr, np.int64),
-            np.full(nr, cap, np.int64), counts, used)
     if parallel:
-        _scan(*scan)
+        _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, buffers, np.arange(nr), np.zeros(nr, np.int64),
+              np.full(nr, cap, np.int64), counts, used)
     else:
-        _scan_serial(*scan)
+        for r in range(nr):
+            used[r] = _scan_range(ps, rs, bs, cs, cstart, grid, zoff, bounds[r], bounds[r + 1], buffers[r],
+                                  np.int64(0), cap, counts)
     total = 0
     for r in range(nr):
         total += used[r]
@@ -769,15 +749,14 @@ def rebuild(p, nl, walls, grid):
     offsets[0] = 0
     for a in range(n):
         offsets[a + 1] = offsets[a] + counts[a]
-    if used.max() <= cap:
-        _place_ranges(buffers, used, bounds, offsets, nbr)
+    if used.max() <= cap:  # the buffers into place
+        for r in range(nr):
+            k0 = offsets[bounds[r]]
+            for k in range(used[r]):
+                nbr[k0 + k] = buffers[r, k]
     else:  # a range outgrew its buffer: scan again, straight into the list
-        scan = (ps, rs, bs, cs, cstart, grid, zoff, bounds, nbr.reshape((1, nbr.shape[0])), np.zeros(nr, np.int64),
-                offsets[bounds[:-1]], offsets[bounds[1:]], counts, used)
-        if parallel:
-            _scan(*scan)
-        else:
-            _scan_serial(*scan)
+        _scan(ps, rs, bs, cs, cstart, grid, zoff, bounds, nbr.reshape((1, nbr.shape[0])), np.zeros(nr, np.int64),
+              offsets[bounds[:-1]], offsets[bounds[1:]], counts, used)
     if parallel:
         _transfer_history(order, offsets, nbr, shear, old_off, old_nbr, old_shear, bounds)
         _near_walls(p, nl.wall_flags, walls, grid, bounds)
