@@ -238,15 +238,21 @@ def test_resume_of_a_blast_killed_at_a_checkpoint_is_bit_for_bit(killed, killed_
     pressure differed by 3e-4 Pa at the next frame and particles by up to 1 m later."""
     assert json.loads((killed / "summary.json").read_text())["stage"] == "blasting"
     main(["run", "--resume", str(killed), "--quiet"])
-    whole = killed_run / "whole"
+    _assert_same_blast(killed, killed_run / "whole")
+
+
+def _assert_same_blast(run, whole):
+    """``run`` is the uninterrupted blast ``whole`` to the bit: its five snapshots of particles and gas,
+    its bed pressure drop and the momentum it exchanged. Returns both summaries."""
     for kind in ("p", "g"):
-        got, want = list_snapshots(killed, kind), list_snapshots(whole, kind)
+        got, want = list_snapshots(run, kind), list_snapshots(whole, kind)
         assert [p.name for p in got] == [p.name for p in want] and len(want) == 5
         for a, b in zip(got, want):
             _h5_equal(a, b)
-    s, w = (json.loads((d / "summary.json").read_text()) for d in (killed, whole))
+    s, w = (json.loads((d / "summary.json").read_text()) for d in (run, whole))
     assert s["bed_pressure_drop_pa"] == w["bed_pressure_drop_pa"]
     assert s["momentum_to_gas_Ns"] == w["momentum_to_gas_Ns"]
+    return s, w
 
 
 def test_a_finished_blast_extended_equals_the_longer_run_bit_for_bit(killed_run, tmp_path, capsys, monkeypatch):
@@ -266,16 +272,8 @@ def test_a_finished_blast_extended_equals_the_longer_run_bit_for_bit(killed_run,
     assert json.loads((short / "summary.json").read_text())["stage"] == "done"  # nothing changed by a refusal
     main(["run", "--resume", str(short), "--quiet", "--no-movie", "--set", "time.end=0.08",
           "--set", "morphology.window=[0, 0.08]"])
-    whole = killed_run / "whole"
-    for kind in ("p", "g"):
-        got, want = list_snapshots(short, kind), list_snapshots(whole, kind)
-        assert [p.name for p in got] == [p.name for p in want] and len(want) == 5
-        for a, b in zip(got, want):
-            _h5_equal(a, b)
-    s, w = (json.loads((d / "summary.json").read_text()) for d in (short, whole))
+    s, w = _assert_same_blast(short, killed_run / "whole")
     assert s["stage"] == "done" and s["simulated_s"] == w["simulated_s"]
-    assert s["bed_pressure_drop_pa"] == w["bed_pressure_drop_pa"]
-    assert s["momentum_to_gas_Ns"] == w["momentum_to_gas_Ns"]
     assert s["void_depth_mm"] == w["void_depth_mm"] and s["void_height_mm"] == w["void_height_mm"]
     assert "time.end 0.04 s -> 0.08 s" in (short / "log.txt").read_text()
     (ext,) = s["extended"]

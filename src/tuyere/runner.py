@@ -328,16 +328,16 @@ def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Ca
     if new.time.end <= reached and (summary.get("stage") == "done" or new.time.end != case.time.end):
         raise CaseError(f"--set time.end={new.time.end:g}: the run has reached t = {reached:g} s; "
                         "a later end expected")
-    RunDir(run_dir).write_case(new)
+    layout.write_case(new)
+    fields = {"stage": "blasting"} if summary.get("stage") == "done" else {}
     if new.time.end != case.time.end:
         from tuyere.machine import provenance
 
         rundir.log(run_dir, f"time.end {case.time.end:g} s -> {new.time.end:g} s")
-        rundir.update_summary(run_dir, extended=summary.get("extended", []) + [
-            {"from_s": reached, "to_s": new.time.end, "provenance": provenance()}])
-    if summary.get("stage") == "done":
-        rundir.update_summary(run_dir, stage="blasting")
-        summary["stage"] = "blasting"
+        fields["extended"] = summary.get("extended", []) + [
+            {"from_s": reached, "to_s": new.time.end, "provenance": provenance()}]
+    if fields:
+        summary.update(rundir.update_summary(run_dir, **fields))
     return new
 
 

@@ -54,8 +54,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, qui
         if bed:
             if settle_only:
                 raise CaseError("--bed FILE and --settle-only exclude each other")
-            if not Path(bed).is_file():
-                raise CaseError(f"--bed {bed}: no such file")
+            _existing_bed(bed)
             runner.load_bed(c, bed)  # refuse a bed of another case before making the run folder
         check_particles(c, force=force)
         run_dir = runner.start_run(c, out, mode="settle-only" if settle_only else "blast")
@@ -66,6 +65,13 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, qui
         else:
             summary = runner.blast_case(c, run_dir, bed, quiet=quiet, movie=not no_movie)
     _report(summary, run_dir, as_json)
+
+
+def _existing_bed(bed: str) -> str:
+    """``bed`` (the --bed FILE of `run` and `bench dem`), or `CaseError` where there is no such file."""
+    if not Path(bed).is_file():
+        raise CaseError(f"--bed {bed}: no such file")
+    return bed
 
 
 def _report(summary: dict, run_dir: Path, as_json: bool, *, void: bool = True, outputs: bool = True) -> None:
@@ -178,9 +184,7 @@ def bench_dem(case_name, overrides, steps, shape, bed, quiet, as_json):
         from tuyere.particles.bench import clump_case
 
         c = clump_case(c, shape)
-    if bed is not None and not Path(bed).is_file():
-        raise CaseError(f"--bed {bed}: no such file")
-    state = runner.load_bed(c, bed) if bed else runner.cached_settled_bed(c, quiet=quiet or as_json)
+    state = runner.load_bed(c, _existing_bed(bed)) if bed else runner.cached_settled_bed(c, quiet=quiet or as_json)
     result = {"case": c.name, **run_bench(c, steps=steps, settled_state=state), "machine": machine_info()}
     emit(result, as_json)
 
