@@ -50,3 +50,19 @@ def test_bench_dem_times_the_bed_it_is_given_and_refuses_another_cases(tmp_path,
             main(["bench", "dem", "--case", "tiny", *SMALL, *args, "--steps", "20", "--json"])
         msg = capsys.readouterr().err
         assert err.value.code == 2 and words in msg and msg.count("\n") == 1
+
+
+def test_bench_coupled_blasts_the_bed_it_is_given(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("TUYERE_CACHE", str(tmp_path / "cache"))
+    main(["run", "tiny", "--settle-only", "--out", str(tmp_path / "bed"), "--quiet", *SMALL])
+    capsys.readouterr()
+    bed = tmp_path / "bed" / "settled.h5"
+    (tmp_path / "cache").rename(tmp_path / "gone")  # no cached bed: it must not settle one
+    main(["bench", "coupled", "--case", "tiny", *SMALL, "--bed", str(bed), "--simulated", "0.005", "--json"])
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["particles"] == 300 and rep["from_s"] == 0.0 and rep["coupling_steps"] >= 1
+    assert not (tmp_path / "cache").exists()
+    with pytest.raises(SystemExit) as err:
+        main(["bench", "coupled", "--bed", str(bed), "--from", str(tmp_path / "bed"), "--json"])
+    msg = capsys.readouterr().err
+    assert err.value.code == 2 and "--bed and --from" in msg and msg.count("\n") == 1

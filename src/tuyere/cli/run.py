@@ -68,7 +68,7 @@ def run(case, overrides, force, settle_only, out, bed, resume_dir, no_movie, qui
 
 
 def _existing_bed(bed: str) -> str:
-    """``bed`` (the --bed FILE of `run` and `bench dem`), or `CaseError` where there is no such file."""
+    """``bed`` (the --bed FILE of `run`, `bench dem` and `bench coupled`), or `CaseError` where there is no such file."""
     if not Path(bed).is_file():
         raise CaseError(f"--bed {bed}: no such file")
     return bed
@@ -210,11 +210,13 @@ def export_vtk_command(run_dir, out):
 @set_option
 @click.option("--from", "from_run", type=click.Path(exists=True, file_okay=False), default=None,
               help="A run folder: time the blast from its last checkpoint (a developed raceway) with its case.")
+@click.option("--bed", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Blast this settled bed of the case instead of the cached one (as `bench dem --bed`).")
 @click.option("--simulated", default=None, type=click.FloatRange(min=0, min_open=True, max=1e6),
               help="Simulated seconds timed, after one warm-up step [0.01; 0.2 with --from].")
 @quiet_option
 @json_option
-def bench_coupled(case_name, overrides, from_run, simulated, quiet, as_json):
+def bench_coupled(case_name, overrides, from_run, bed, simulated, quiet, as_json):
     """Time a segment of the coupled blast, from the settled bed or a run's checkpoint; projects the full blast."""
     import time
 
@@ -223,9 +225,12 @@ def bench_coupled(case_name, overrides, from_run, simulated, quiet, as_json):
     from tuyere.blast import BlastRun
     from tuyere.coupling.stepper import CoupledStepper
 
+    if from_run is not None and bed is not None:
+        raise CaseError("--bed and --from: give one (a settled bed, or a run to go on from)")
     if from_run is None:
         c = load_case(case_name, overrides)
-        particles = runner.cached_settled_bed(c, quiet=quiet or as_json)
+        particles = (runner.load_bed(c, _existing_bed(bed)) if bed
+                     else runner.cached_settled_bed(c, quiet=quiet or as_json))
         stepper = CoupledStepper(c)
         gas = stepper.initial_gas(particles)
         simulated = 0.01 if simulated is None else simulated
