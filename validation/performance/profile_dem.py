@@ -15,7 +15,10 @@ from the state a warm-up of 200 steps leaves:
 It prints one JSON object: seconds per call of each phase, the rebuilds per
 step, and the share of a step each phase takes.
 
-    python validation/performance/profile_dem.py [--case paper-slot] [--calls 200]
+    python validation/performance/profile_dem.py [--case paper-slot] [--calls 200] [--bed FILE]
+
+The bed is re-chunked to the thread count, as `tuyere bench dem` does (a bed settled on one thread would
+otherwise run its pair loop in one chunk).
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from tuyere.case import load_case
 from tuyere.machine import machine_info
 from tuyere.particles import _kernels
 from tuyere.particles.system import DEMSystem
-from tuyere.runner import cached_settled_bed
+from tuyere.runner import cached_settled_bed, load_bed
 
 
 def _best(fn, calls: int, repeat: int = 3) -> float:
@@ -44,9 +47,10 @@ def _best(fn, calls: int, repeat: int = 3) -> float:
     return best
 
 
-def profile(case_name: str = "paper-slot", calls: int = 200) -> dict:
+def profile(case_name: str = "paper-slot", calls: int = 200, bed_file: str | None = None) -> dict:
     case = load_case(case_name)
-    bed = cached_settled_bed(case, quiet=True)
+    bed = load_bed(case, bed_file) if bed_file else cached_settled_bed(case, quiet=True)
+    bed = bed.with_chunks(numba.get_num_threads())
     system = DEMSystem.from_case(case, case.dem.step)
     state = bed.copy()
     system.step(state, 200)  # warm: compiled, list built, forces of this state
@@ -94,8 +98,9 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default="paper-slot")
     ap.add_argument("--calls", type=int, default=200)
+    ap.add_argument("--bed", default=None, help="a settled bed of the case (default: the cached one)")
     args = ap.parse_args(argv)
-    print(json.dumps(profile(args.case, args.calls)))
+    print(json.dumps(profile(args.case, args.calls, args.bed)))
 
 
 if __name__ == "__main__":
