@@ -49,11 +49,38 @@ class Domain(_Section):
 
 
 class Tuyere(_Section):
-    """Square tube through the left wall; a solid box for particles, gas leaves its tip."""
+    """Tube through the left wall, the gas leaving its tip: a square box (for the particles and the
+    gas), or for the gas a round pipe (the particles keep the square box: `check_particle_tuyere`)."""
 
+    shape: Literal["square", "round"] = Field("square", description="the tube: square (side) or, for the gas, "
+                                              "round (diameter, wall_thickness)")
     side: float = Field(0.0886, gt=0, description="square side (y and z), m")
+    diameter: float | None = Field(None, gt=0, description="shape = round: inner diameter of the pipe "
+                                   "(the opening), m")
+    wall_thickness: float | None = Field(None, gt=0, description="shape = round: thickness of the pipe's wall, m")
     protrusion: float = Field(0.3, ge=0, description="x of the tip, m (from the left wall)")
     axis_height: float = Field(0.5, gt=0, description="y of the axis, m")
+
+    @model_validator(mode="after")
+    def _round(self):
+        """A round pipe has its diameter and wall; a square one neither."""
+        given = [k for k in ("diameter", "wall_thickness") if getattr(self, k) is not None]
+        if self.shape == "round" and len(given) < 2:
+            raise ValueError("tuyere.shape = \"round\" needs tuyere.diameter and tuyere.wall_thickness (m)")
+        if self.shape == "square" and given:
+            raise ValueError(f"only tuyere.shape = \"round\" takes {' and '.join(given)} (shape is \"square\"); "
+                             "leave them out")
+        return self
+
+    @property
+    def outer_radius(self) -> float:
+        """Half the tube's extent across its axis, m: side/2, or the pipe's D/2 + wall."""
+        return 0.5 * self.side if self.shape == "square" else 0.5 * self.diameter + self.wall_thickness
+
+    @property
+    def hydraulic_diameter(self) -> float:
+        """4 A / P of the opening, m: the square's side, the pipe's inner diameter."""
+        return self.side if self.shape == "square" else self.diameter
 
 
 class Particles(_Section):
@@ -393,6 +420,11 @@ class Case(_Section):
             raise ValueError(f"tuyere.axis_height: {t.axis_height} m puts the tuyere outside the domain (height {d.height} m, side {t.side} m)")
         if t.side > d.thickness:
             raise ValueError(f"tuyere.side: {t.side} m is wider than domain.thickness = {d.thickness} m")
+        if t.shape == "round" and not (t.outer_radius < t.axis_height < d.height - t.outer_radius
+                                       and 2 * t.outer_radius <= d.thickness):
+            raise ValueError(f"tuyere.diameter: the pipe of {t.diameter} m with a {t.wall_thickness} m wall "
+                             f"({2 * t.outer_radius:.4g} m across) does not fit the domain around its axis at "
+                             f"y = {t.axis_height} m, z = thickness/2 (height {d.height} m, thickness {d.thickness} m)")
         if self.settle.fill_height is not None and self.settle.fill_height > d.height:
             raise ValueError(f"settle.fill_height: {self.settle.fill_height} m is above domain.height = {d.height} m")
         w0, w1 = self.morphology.window
@@ -601,13 +633,25 @@ def _read_text(path: Path) -> str:
         raise CaseError(f"{path}: cannot read case file ({err})") from None
 
 
+#: why a round tuyere is the gas's only: `check_case`'s warning and `check_particle_tuyere`'s error
+ROUND_TUYERE_GAS_ONLY = ("tuyere.shape = \"round\" is built for the gas only (GasGrid.from_case: the pipe's "
+                         "cells and the disk inlet at its tip); the particles have no round pipe yet (it comes with "
+                         "the triangle-mesh walls), so runs refuse it")
+
+
+def check_particle_tuyere(case: Case) -> None:
+    """`CaseError` for a tuyere the particles cannot see yet (``tuyere.shape = "round"``)."""
+    if case.tuyere.shape != "square":
+        raise CaseError(ROUND_TUYERE_GAS_ONLY + "; tuyere.shape = \"square\" (side) expected for a run")
+
+
 def check_case(case: Case, *, force: bool = False) -> list[str]:
     """Checks that need more than one key; returns warnings, raises on errors.
 
     A DEM step above `MAX_RAYLEIGH_FRACTION` of the Rayleigh step is an error
-    unless ``force``.
+    unless ``force``. A round tuyere is a warning (`ROUND_TUYERE_GAS_ONLY`).
     """
-    warnings = []
+    warnings = [ROUND_TUYERE_GAS_ONLY] if case.tuyere.shape == "round" else []
     check_memory(case)
     dt_r = case.rayleigh_step()
     for key in ("step", "settle_step"):

@@ -10,9 +10,10 @@ the last cell and the first).
 Each axis has a boundary type at its low and high end: ``WALL`` (no-slip),
 ``OUTLET`` (fixed pressure) or ``PERIODIC`` (both ends). A case's grid has
 walls in x and on the floor, the pressure outlet at the top and periodic z.
-Cells whose centre lies inside the tuyere box are blocked (solid); the faces
-of the tuyere tip (normal x, at the first column of cells past the box) are
-the velocity inlet.
+Cells whose centre lies inside the tuyere (a square box, or a round pipe) are
+blocked (solid); the faces of the tuyere tip (normal x, at the first column of
+cells past it) are the velocity inlet. Other solids and inlets of any
+cross-section go on a grid with `GasGrid.with_geometry` (`tuyere.gas.solids`).
 """
 
 from __future__ import annotations
@@ -23,12 +24,16 @@ import numpy as np
 
 from tuyere.errors import CaseError
 from tuyere.gas import _kernels as K
+from tuyere.gas.solids import Cylinder, Disk, inlet_axis
 
 WALL, OUTLET, PERIODIC = K.WALL, K.OUTLET, K.PERIODIC
 _BC_NAMES = {"wall": WALL, "outlet": OUTLET, "periodic": PERIODIC}
 
 #: how far the cells an opening covers may be from its width (the blast's flow scales with it)
 INLET_WIDTH_TOLERANCE = 0.05
+#: how far the faces a round opening covers may be from its area: the bound the square's two
+#: widths put on its area, (1 + 0.05)² - 1
+INLET_AREA_TOLERANCE = (1 + INLET_WIDTH_TOLERANCE) ** 2 - 1
 
 
 def covered_width(n: int, extent: float, centre: float, side: float) -> float:
@@ -68,9 +73,12 @@ class GasGrid:
     inlet_axis : int
         Axis the inlet faces are normal to (0 for the tuyere tip).
     inlet : ndarray of bool, face shape of `inlet_axis`
-        Faces where the inlet velocity is imposed (flow towards +axis).
+        Faces where the inlet velocity is imposed (flow towards
+        `inlet_direction`).
     origin : tuple of float
         Low corner, m.
+    inlet_direction : int
+        +1 (the gas enters towards +axis) or -1.
     """
 
     shape: tuple[int, int, int]
@@ -80,6 +88,7 @@ class GasGrid:
     inlet_axis: int = 0
     inlet: np.ndarray | None = None
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inlet_direction: int = 1
     _cache: dict = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------ building
@@ -110,25 +119,32 @@ class GasGrid:
         """The grid of ``case.gas.cells`` over the slot, tuyere blocked; z periodic,
         or walls with ``walls.front_back`` (``gas.front_back`` overrides it).
 
-        A cell is blocked when its centre lies inside the tuyere box
-        (x < protrusion, |y - axis| < side/2, |z - thickness/2| < side/2; in
-        2D, nz = 1, the box spans the thickness, so there the tuyere must be
-        as wide as the slot). The inlet is the set of
-        x-faces at the tip (the first face past the blocked columns). The
-        discrete tip lies within half a cell of ``tuyere.protrusion`` by
-        construction; the opening's cells must make up its width in y and in
-        z to `INLET_WIDTH_TOLERANCE` (the flow of the blast is the inlet
-        velocity times their area), else `CaseError` naming ``gas.cells``.
+        ``tuyere.shape = "square"``: a cell is blocked when its centre lies
+        inside the tuyere box (x < protrusion, |y - axis| < side/2,
+        |z - thickness/2| < side/2; in 2D, nz = 1, the box spans the
+        thickness, so there the tuyere must be as wide as the slot). The inlet
+        is the set of x-faces at the tip (the first face past the blocked
+        columns). The discrete tip lies within half a cell of
+        ``tuyere.protrusion`` by construction; the opening's cells must make up
+        its width in y and in z to `INLET_WIDTH_TOLERANCE` (the flow of the
+        blast is the inlet velocity times their area), else `CaseError` naming
+        ``gas.cells``. ``"round"``: `_round_tuyere`.
         """
         d, t = case.domain, case.tuyere
         walled = case.walls.front_back if case.gas.front_back is None else case.gas.front_back == "walls"
         bc_z = "wall" if walled else "periodic"
         grid = cls.box((d.length, d.height, d.thickness), case.gas.cells, bc=("wall", ("wall", "outlet"), bc_z))
         xc, yc, zc = grid.centres()
-        in_y = np.abs(yc - t.axis_height) < 0.5 * t.side
-        in_z = np.abs(zc - 0.5 * d.thickness) < 0.5 * t.side if grid.shape[2] > 1 else np.ones(1, bool)
         n_tip = int(np.sum(xc < t.protrusion))
         nx, ny, nz = grid.shape
+        tip_blocked = CaseError(f"tuyere.protrusion: the tip at {t.protrusion} m rounds to the right wall on "
+                                f"{nx} cells; the inlet would be blocked")
+        if t.shape == "round":
+            if n_tip >= nx:
+                raise tip_blocked
+            return grid._round_tuyere(case, n_tip > 0)
+        in_y = np.abs(yc - t.axis_height) < 0.5 * t.side
+        in_z = np.abs(zc - 0.5 * d.thickness) < 0.5 * t.side if grid.shape[2] > 1 else np.ones(1, bool)
         if not in_y.any():
             need = int(np.ceil(d.height / t.side))
             raise CaseError(f"gas.cells: cells of {grid.spacing[1]:.4g} m in y are too coarse for the "
@@ -139,14 +155,113 @@ class GasGrid:
         _check_opening("y", ny, d.height, t.axis_height, t.side)
         _check_opening("z", nz, d.thickness, 0.5 * d.thickness, t.side)
         if n_tip >= nx:
-            raise CaseError(f"tuyere.protrusion: the tip at {t.protrusion} m rounds to the right wall on "
-                            f"{nx} cells; the inlet would be blocked")
+            raise tip_blocked
         blocked = np.zeros(grid.shape, bool)
         box = in_y[:, None] & in_z[None, :]
         blocked[:n_tip] = box[None]
         inlet = np.zeros(grid.face_shape(0), bool)
         inlet[n_tip] = box
         return cls(grid.shape, grid.spacing, grid.bc, blocked, 0, inlet)
+
+    def _round_tuyere(self, case, protrudes: bool) -> GasGrid:
+        """The round tuyere on this empty grid: a pipe of inner diameter D = ``tuyere.diameter`` and
+        wall ``tuyere.wall_thickness`` along x from the left wall to ``tuyere.protrusion``, its axis at
+        (``tuyere.axis_height``, thickness/2); the disk of diameter D at its tip is the inlet.
+
+        The pipe's cells are those whose centre lies within D/2 + wall of the axis (its wall and its
+        bore: the gas in the bore is not solved, the blast enters at the tip, as the square's does).
+        The blast keeps its velocity on the faces the disk covers, so its flow is the velocity times
+        their area; that area must be the disk's πD²/4 to `INLET_AREA_TOLERANCE`, else `CaseError`
+        naming ``gas.cells``. A tip within half a cell of the left wall (``protrudes`` False) is an
+        opening in the wall, with no pipe cells.
+        """
+        d, t = case.domain, case.tuyere
+        axis = (0.0, t.axis_height, 0.5 * d.thickness)
+        pipe = Cylinder(start=(0.0,) + axis[1:], direction=(1.0, 0.0, 0.0),
+                        radius=0.5 * t.diameter + t.wall_thickness, length=t.protrusion)
+        tip = Disk(centre=(t.protrusion,) + axis[1:], normal=(1, 0, 0), radius=0.5 * t.diameter)
+        faces = tip.contains(*np.meshgrid(self.centres()[1] - axis[1], self.centres()[2] - axis[2],
+                                          indexing="ij")).sum()
+        ratio = faces * self.face_area(0) / tip.area
+        if abs(ratio - 1) > INLET_AREA_TOLERANCE:
+            raise CaseError(f"gas.cells: the tuyere's {t.diameter * 1e3:.4g} mm round opening covers {faces} faces "
+                            f"of {self.spacing[1] * 1e3:.4g} x {self.spacing[2] * 1e3:.4g} mm, {ratio:.0%} of its "
+                            f"area, so the blast would carry {ratio:.0%} of its flow; finer cells in y and z expected "
+                            f"(within {INLET_AREA_TOLERANCE:.0%})")
+        return self.with_geometry([pipe] if protrudes else [], tip)
+
+    def with_geometry(self, solids=(), inlet=None) -> GasGrid:
+        """This grid with the cells of ``solids`` blocked and the faces of ``inlet`` the inlet.
+
+        ``solids``: objects with ``contains(points (N, 3)) -> bool (N,)`` (`tuyere.gas.solids`); a
+        cell is blocked when its centre is inside one (staircased). ``inlet``: a `tuyere.gas.solids`
+        inlet (`Disk`, `Annulus`, `Rectangle`): its faces are those of the face plane normal to its
+        normal nearest its centre (the plane past the cells whose centres lie below the centre)
+        whose centres lie in its shape; the gas enters along the normal, at the inlet velocity on
+        each face (the flow is that velocity times `inlet_area`, the resolved area).
+
+        Raises `CaseError` for a solid that covers no cell centre (outside the domain, or thinner
+        than a cell), an inlet whose normal is not ± an axis, whose centre lies outside the domain,
+        that covers no face, or whose faces do not lie on a domain boundary or the face of a solid
+        with gas in front of them.
+        """
+        blocked = self.blocked.copy()
+        points = np.stack(np.meshgrid(*self.centres(), indexing="ij"), axis=-1).reshape(-1, 3)
+        for n, solid in enumerate(solids):
+            inside = np.asarray(solid.contains(points), bool).reshape(self.shape)
+            if not inside.any():
+                raise CaseError(f"solid {n} ({type(solid).__name__}): covers no cell centre of the grid "
+                                f"(cells of {' x '.join(f'{h:.4g}' for h in self.spacing)} m); it lies outside the "
+                                "domain or is thinner than a cell")
+            blocked |= inside
+        if inlet is None:
+            return type(self)(self.shape, self.spacing, self.bc, blocked, self.inlet_axis, self.inlet, self.origin,
+                              self.inlet_direction)
+        a, sign = inlet_axis(inlet.normal)
+        c = np.asarray(inlet.centre, float)
+        lo, hi = np.asarray(self.origin), np.asarray(self.origin) + np.asarray(self.lengths)
+        if np.any(c < lo) or np.any(c > hi):
+            raise CaseError(f"inlet: centre {tuple(c.tolist())} m lies outside the domain "
+                            f"{tuple(lo.tolist())}-{tuple(hi.tolist())} m")
+        plane = int(np.sum(self.centres()[a] < c[a]))
+        others = [b for b in range(3) if b != a]
+        ca, cb = (self.centres()[b] - c[b] for b in others)
+        shape = inlet.contains(*np.meshgrid(ca, cb, indexing="ij"))
+        where = f"the plane {'xyz'[a]} = {self.origin[a] + plane * self.spacing[a]:.6g} m"
+        if not shape.any():
+            raise CaseError(f"inlet: its {type(inlet).__name__.lower()} covers no face centre in {where} (cells of "
+                            f"{self.spacing[others[0]]:.4g} x {self.spacing[others[1]]:.4g} m); finer cells or a "
+                            "larger opening expected")
+        faces = np.zeros(self.face_shape(a), bool)
+        np.moveaxis(faces, a, 0)[plane % faces.shape[a]] = shape
+        grid = type(self)(self.shape, self.spacing, self.bc, blocked, a, faces, self.origin, sign)
+        behind, front = grid._beside_inlet(-sign), grid._beside_inlet(sign)
+        if front is None or blocked[front].any():
+            raise CaseError(f"inlet: {where} has no gas in front of it along its normal "
+                            f"{tuple(inlet.normal)}: the inlet would be blocked")
+        if behind is not None and not blocked[behind].all():
+            raise CaseError(f"inlet: {where} is neither a domain boundary nor the face of a solid: "
+                            f"{int((~blocked[behind]).sum())} of its {int(shape.sum())} faces have gas behind them")
+        return grid
+
+    def _beside_inlet(self, side: int):
+        """Index arrays of the cells beside the inlet faces on ``side`` (+1: towards +axis), or None
+        where the faces lie on the domain's boundary on that side."""
+        a = self.inlet_axis
+        faces = np.argwhere(self.inlet)
+        faces[:, a] -= side < 0
+        n = self.shape[a]
+        if self.periodic(a):
+            faces[:, a] %= n
+        elif (faces[:, a] < 0).any() or (faces[:, a] >= n).any():
+            return None
+        return tuple(faces.T)
+
+    def inlet_cells(self):
+        """Index arrays (i, j, k) of the cells the inlet faces feed (in front of them along
+        `inlet_direction`, one per face in the order of ``np.argwhere(inlet)``), or None where the
+        faces lie on the far boundary."""
+        return self._beside_inlet(self.inlet_direction)
 
     # ------------------------------------------------------------ geometry
     @property
@@ -223,11 +338,8 @@ class GasGrid:
                         wall[tuple(edge)] = end == WALL
                     w[..., 2 * a + s] = wall & fluid
             # the inlet faces are not walls for the cell they feed
-            ia = self.inlet_axis
-            fi = np.argwhere(self.inlet)
-            for i, j, k in fi:
-                idx = [i, j, k]
-                if idx[ia] < self.shape[ia]:
-                    w[idx[0], idx[1], idx[2], 2 * ia] = False
+            fed = self.inlet_cells()
+            if fed is not None:
+                w[fed + (np.full(len(fed[0]), 2 * self.inlet_axis + (self.inlet_direction < 0)),)] = False
             self._cache["walls"] = w
         return self._cache["walls"]

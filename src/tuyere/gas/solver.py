@@ -183,7 +183,7 @@ class GasSolver:
         self.blast = max(p.velocity for p in self.plateaus)
         self.intensity = case.blast.turbulence_intensity
         self.ramp, self.ramp_s = case.blast.ramp_time, case.blast.ramp_s
-        self.inlet_length = 0.07 * case.tuyere.side
+        self.inlet_length = 0.07 * case.tuyere.hydraulic_diameter
         self.eps_min = case.coupling.void_fraction_min
         self.void_rate = case.coupling.void_fraction_rate
         #: the pressure term -w ∂P/∂x_a: w = e_f in model A (the default), 1 in model B and the
@@ -255,16 +255,12 @@ class GasSolver:
     # ------------------------------------------------------------ checks
     def _check(self, case):
         grid = self.grid
-        ia = grid.inlet_axis
-        faces = np.argwhere(grid.inlet)
-        if len(faces) == 0:
+        if not grid.inlet.any():
             return
-        n = grid.shape[ia]
-        down = faces.copy()
-        if (down[:, ia] >= n).any() and not grid.periodic(ia):
+        down = grid.inlet_cells()
+        if down is None:
             raise CaseError("tuyere.protrusion: the inlet lies on the far wall; it is blocked")
-        down[:, ia] %= n
-        if grid.blocked[tuple(down.T)].any():
+        if grid.blocked[down].any():
             raise CaseError("tuyere: a solid cell lies in front of the inlet; the inlet is blocked")
         if not self._has_outlet:
             raise CaseError("domain: the inlet has no outlet (no boundary is a pressure outlet)")
@@ -284,7 +280,7 @@ class GasSolver:
                 sl = [slice(None)] * 3
                 sl[a] = -1
                 outlet_labels |= set(np.unique(label[tuple(sl)][self._status[a][tuple(sl)] == _OUTFLOW]).tolist())
-        if not set(np.unique(label[tuple(down.T)]).tolist()) <= outlet_labels:
+        if not set(np.unique(label[down]).tolist()) <= outlet_labels:
             raise CaseError("tuyere: the gas leaving the inlet has no path to the outlet at the top "
                             "(solid cells seal it off); check tuyere.* and gas.cells")
         if self.case_step > 0:
@@ -301,7 +297,7 @@ class GasSolver:
         return inlet_velocity(time, self.plateaus, ramp_time=self.ramp, ramp_s=self.ramp_s)
 
     def inlet_turbulence(self, time: float) -> tuple[float, float]:
-        """Inlet k = 1.5 (I U)² and ε_t = Cμ^¾ k^{3/2}/ℓ with ℓ = 0.07 × tuyere side."""
+        """Inlet k = 1.5 (I U)² and ε_t = Cμ^¾ k^{3/2}/ℓ with ℓ = 0.07 × the tuyere's hydraulic diameter."""
         k = 1.5 * (self.intensity * self.inlet_velocity(time)) ** 2
         return max(k, K_MIN), max(C_MU**0.75 * k**1.5 / self.inlet_length, EPS_MIN)
 
@@ -347,7 +343,7 @@ class GasSolver:
     def _fixed_values(self, a, ef, time):
         v = np.zeros(self.grid.face_shape(a))
         if a == self.grid.inlet_axis:
-            v[self.grid.inlet] = self.inlet_velocity(time) / ef[self.grid.inlet]
+            v[self.grid.inlet] = self.grid.inlet_direction * self.inlet_velocity(time) / ef[self.grid.inlet]
         return v
 
     # ------------------------------------------------------------ step
@@ -691,19 +687,16 @@ class GasSolver:
         grid = self.grid
         ia = grid.inlet_axis
         ef = [face_average_axis(grid, state.eps, a) for a in range(3)]
-        q_in = float((ef[ia] * state.u[ia])[grid.inlet].sum()) * grid.face_area(ia)
+        q_in = grid.inlet_direction * float((ef[ia] * state.u[ia])[grid.inlet].sum()) * grid.face_area(ia)
         q_out = sum(float((ef[a] * state.u[a])[self._status[a] == _OUTFLOW].sum()) * grid.face_area(a)
                     for a in range(3))
         return {"inlet_kg_s": self.rho * q_in, "outlet_kg_s": self.rho * q_out}
 
     def pressure_drop(self, state: GasState) -> float:
         """Mean pressure of the cells in front of the inlet minus the outlet pressure, Pa."""
-        grid = self.grid
-        faces = np.argwhere(grid.inlet)
-        if len(faces) == 0:
+        if not self.grid.inlet.any():
             return 0.0
-        faces[:, grid.inlet_axis] %= grid.shape[grid.inlet_axis]
-        return float(state.p[tuple(faces.T)].mean() - self.p_out)
+        return float(state.p[self.grid.inlet_cells()].mean() - self.p_out)
 
     def run_until_steady(self, state: GasState, *, tol: float = 1e-3, max_steps: int = 20000,
                          check_every: int = 20, dt: float | None = None, **sinks):
