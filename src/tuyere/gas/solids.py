@@ -1,6 +1,6 @@
 """Solids in the gas grid and gas inlets of any cross-section.
 
-Solids (`Cylinder`, `Pipe`, `Mesh`) block the cells whose centre they
+Solids (`Cylinder`, `Pipe`, a closed triangle `Mesh`) block the cells whose centre they
 contain: the grid is **staircased**. The solver's masks are per cell and per
 face (a face is solved, fixed or an outlet; a cell is gas or not), so a cell
 cut by a wall would need a new discretisation of the momentum and pressure
@@ -73,20 +73,47 @@ class Pipe:
         return (s >= 0) & (s < self.length) & (r >= self.inner_radius) & (r < self.inner_radius + self.thickness)
 
 
-@dataclass(frozen=True)
 class Mesh:
-    """A closed triangle mesh (an STL file or a `trimesh.Trimesh`, in m): the points inside it."""
+    """A closed triangle mesh (vertices (V, 3) in m, faces (F, 3) of vertex indices): the points
+    inside it, where its winding number w(p) = Σ_faces Ω_f(p) / 4π is above 1/2.
 
-    source: object
+    Ω_f is the signed solid angle of face f seen from p (Van Oosterom & Strackee, IEEE Trans.
+    Biomed. Eng. 30 (1983) 125): tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (b·c)|a| + (c·a)|b|)
+    with a, b, c the corners relative to p. w is 1 inside a closed, consistently oriented mesh and 0
+    outside, whichever way it is oriented (|w| is taken); O(points × faces), no spatial index.
+    """
 
-    def contains(self, points) -> np.ndarray:
+    def __init__(self, vertices, faces):
+        self.vertices = np.asarray(vertices, float)
+        self.faces = np.asarray(faces, np.int64)
+        edges = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        _, count = np.unique(edges, axis=0, return_counts=True)
+        if self.faces.ndim != 2 or self.faces.shape[1] != 3 or np.any(count != 2):
+            raise CaseError(f"solid: the mesh of {len(self.faces)} triangles is not closed ({int(np.sum(count != 2))} "
+                            "edges not shared by exactly two triangles); its inside is undefined")
+
+    @classmethod
+    def from_file(cls, path) -> Mesh:
+        """A mesh read by trimesh (an STL file, in m)."""
         import trimesh
 
-        mesh = self.source if isinstance(self.source, trimesh.Trimesh) else trimesh.load(Path(self.source),
-                                                                                          force="mesh")
-        if not mesh.is_watertight:
-            raise CaseError(f"solid: the mesh {self.source} is not closed (watertight); its inside is undefined")
-        return np.asarray(mesh.contains(points), bool)
+        mesh = trimesh.load(Path(path), force="mesh")
+        return cls(mesh.vertices, mesh.faces)
+
+    def contains(self, points) -> np.ndarray:
+        points = np.asarray(points, float)
+        tri = self.vertices[self.faces]
+        w = np.zeros(len(points))
+        step = max(1, 2_000_000 // len(tri))
+        for lo in range(0, len(points), step):
+            r = tri[None] - points[lo:lo + step, None, None, :]
+            a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
+            la, lb, lc = (np.linalg.norm(v, axis=-1) for v in (a, b, c))
+            num = np.einsum("pfi,pfi->pf", a, np.cross(b, c))
+            den = (la * lb * lc + np.einsum("pfi,pfi->pf", a, b) * lc + np.einsum("pfi,pfi->pf", b, c) * la
+                   + np.einsum("pfi,pfi->pf", c, a) * lb)
+            w[lo:lo + step] = np.arctan2(num, den).sum(axis=1) / (2 * np.pi)
+        return np.abs(w) > 0.5
 
 
 def inlet_axis(normal) -> tuple[int, int]:
