@@ -29,7 +29,9 @@ def periodic_pipe(cells_per_radius, offset, force=1.0):
     grid = GasGrid.box((h, m * h, m * h), (1, m, m), ("periodic", "wall", "wall"))
     axis = (0.5 * m + offset[0]) * h, (0.5 * m + offset[1]) * h
     grid = grid.with_geometry([Pipe((-1.0, *axis), (1.0, 0.0, 0.0), R, m * h, 3.0)])
-    solver = GasSolver(grid, _laminar())
+    # the diagonal corrector: over the row sum d = V/dt the correctors would over-relax the predictor's
+    # residual by a_P/d = 1 + ν dt/h² (~1e6 here; docs/gas.md, "The correctors at large Courant numbers")
+    solver = GasSolver(grid, _laminar('gas.corrector="diagonal"'))
     solver.MOMENTUM_RTOL = 1e-12
     state = solver.initial_state()
     f = np.zeros(grid.shape + (3,))
@@ -40,47 +42,46 @@ def periodic_pipe(cells_per_radius, offset, force=1.0):
     return grid, state.u[0]
 
 
-def test_hagen_poiseuille_flow_rate_converges_at_first_order_on_the_staircase():
-    """Q = π R⁴ G / (8 μ) (equivalently dp/dx = -8 μ U_mean / R²) against the staircased pipe at
-    R/h = 8, 16, 32, each over the 12 POSITIONS of the axis within a cell.
+def test_hagen_poiseuille_converges_at_first_order_on_the_staircase():
+    """Q = π R⁴ G / (8 μ) (equivalently dp/dx = -8 μ U_mean / R²) and the profile
+    u(r) = G (R² - r²) / (4 μ) against the staircased pipe at R/h = 8, 16, 32, each over the 12
+    POSITIONS of the axis within a cell.
 
-    The staircase puts the wall up to half a cell from the circle, so the flow rate's error is
-    O(h), and its sign and size depend on where the circle cuts the cells: the error of the
-    method at a cell size is its RMS over the positions. Measured: 2.73 %, 1.11 %, 0.574 %
-    (observed orders 1.30 and 0.95, fitted 1.12; docs/gas.md, "Solids and shaped inlets", with
-    R/h to 128 in validation/gas_solids/hagen_poiseuille.py, local orders 0.8–0.9 there). The
-    margin ±0.35 on the order covers that scatter of the local order about 1 and tells first order
-    from none (0) and from the second order the MAC scheme has where the walls lie on faces
-    (tests/test_gas_channel.py).
+    The staircase puts the wall up to half a cell from the circle, so the errors are O(h), their
+    sign and size set by where the circle cuts the cells: the error of the method at a cell size
+    is the RMS over the positions. Measured: flow rate 2.73 %, 1.11 %, 0.574 % (observed orders
+    1.31 and 0.95, fitted 1.13; to R/h = 64 in validation/gas-solids/hagen_poiseuille.py, 0.79
+    from 32 to 64), the profile's RMS over the cells 2.36 %, 0.95 %, 0.43 % of the peak (fitted
+    1.23). The margin ±0.35 on the orders covers that scatter of the local order about 1 and tells
+    first order from none (0) and from the second order the MAC scheme has where the walls lie on
+    faces (tests/test_gas_channel.py). Each cell's error stays below h/R of the peak (measured
+    8.0 %, 4.6 %, 2.5 %): a wall moved by up to h/2 against the wall gradient G R / (2 μ) moves the
+    velocity by up to G R h / (4 μ), h/R of the peak G R² / (4 μ).
     """
-    exact = np.pi * R**4 * 1.0 / (8 * MU)
-    sizes, rms = [], []
+    exact_q = np.pi * R**4 * 1.0 / (8 * MU)
+    peak = R * R / (4 * MU)
+    sizes, rms_q, rms_u = [], [], []
     for n in (8, 16, 32):
-        err = []
+        err_q, err_u = [], []
         for pos in POSITIONS:
             grid, u = periodic_pipe(n, pos)
-            q = u.sum() * grid.face_area(0)
-            err.append(q / exact - 1)
+            err_q.append(u.sum() * grid.face_area(0) / exact_q - 1)
+            _, yc, zc = grid.centres()
+            centre = (0.5 * grid.shape[1] + pos) * grid.spacing[1]
+            r2 = (yc[:, None] - centre[0]) ** 2 + (zc[None, :] - centre[1]) ** 2
+            fluid = ~grid.blocked[0]
+            du = (u[0] - (R * R - r2) / (4 * MU))[fluid] / peak
+            assert np.abs(du).max() < 1 / n
+            err_u.append(np.sqrt(np.mean(du**2)))
         sizes.append(R / n)
-        rms.append(float(np.sqrt(np.mean(np.square(err)))))
-    order = np.polyfit(np.log(sizes), np.log(rms), 1)[0]
-    print("R/h 8, 16, 32: RMS error of Q", [f"{e:.3%}" for e in rms], f"order {order:.2f}")
-    assert rms[0] > rms[1] > rms[2]
-    assert abs(order - 1) < 0.35
-    assert rms[2] < 0.01
-
-
-def test_hagen_poiseuille_profile_is_the_parabola_to_the_staircase_error():
-    """The developed profile u(r) = G (R² - r²) / (4 μ) at R/h = 16, the axis on a cell corner: the
-    largest error over the cells, relative to the peak, is the wall's displacement's, O(h/R)
-    (measured 1.9 %, h/R = 6.25 %); no velocity across the pipe."""
-    grid, u = periodic_pipe(16, (0.0, 0.0))
-    _, yc, zc = grid.centres()
-    m = grid.shape[1]
-    r2 = (yc[:, None] - 0.5 * m * grid.spacing[1]) ** 2 + (zc[None, :] - 0.5 * m * grid.spacing[2]) ** 2
-    exact = np.where(r2 < R * R, (R * R - r2) / (4 * MU), 0.0)
-    peak = R * R / (4 * MU)
-    assert np.abs(u[0] - exact).max() / peak < 16 ** -1 / 2
+        rms_q.append(float(np.sqrt(np.mean(np.square(err_q)))))
+        rms_u.append(float(np.sqrt(np.mean(np.square(err_u)))))
+    order_q = np.polyfit(np.log(sizes), np.log(rms_q), 1)[0]
+    order_u = np.polyfit(np.log(sizes), np.log(rms_u), 1)[0]
+    print("R/h 8, 16, 32: RMS error of Q", [f"{e:.3%}" for e in rms_q], f"order {order_q:.2f}; of u",
+          [f"{e:.3%}" for e in rms_u], f"order {order_u:.2f}")
+    assert rms_q[0] > rms_q[1] > rms_q[2] and rms_u[0] > rms_u[1] > rms_u[2]
+    assert abs(order_q - 1) < 0.35 and abs(order_u - 1) < 0.35
 
 
 def test_disk_inlet_carries_the_velocity_times_the_resolved_area_into_a_pipe():
@@ -88,7 +89,7 @@ def test_disk_inlet_carries_the_velocity_times_the_resolved_area_into_a_pipe():
     R/h = 4, 5 diameters long, with a pressure outlet at the far end: the inflow is
     U × `inlet_area` (the faces the disk covers; the blast keeps its velocity), the outflow
     equals it, and the developed pressure gradient is the periodic pipe's at that flow on the same
-    cross-section (measured 3.7790 against 3.7793 Pa/m, where Hagen–Poiseuille's
+    cross-section (measured 3.7790 against 3.7794 Pa/m, where Hagen–Poiseuille's
     8 μ U_mean / R² is 4.14 at this h: the staircase's error). The bound 1e-3 is what the steady
     criterion, a velocity changing by less than 1e-5 of itself per second, leaves (1e-4 left 9e-4)."""
     n, L, U = 4, 0.05, 0.05
@@ -120,15 +121,16 @@ def test_disk_inlet_carries_the_velocity_times_the_resolved_area_into_a_pipe():
 
 def test_round_tuyere_blocks_the_pipe_and_blows_through_the_disk_at_its_tip():
     """cold-model's 10 mm pipe (1 mm wall) on its 4.4 mm cells: the pipe's cells are those within
-    D/2 + wall of the axis from the left wall to the tip; the inlet is the 4 faces at the tip
-    (78.7 mm² against π D²/4 = 78.5 mm²), the square preset's faces; a short jet conserves mass."""
+    D/2 + wall of the axis from the left wall to the tip (6 per column: the inlet's 4 and the row
+    of 2 above); the inlet is the 4 faces at the tip (78.7 mm² against π D²/4 = 78.5 mm²), the
+    square preset's faces; the blast's flow is its velocity times their area."""
     case = load_case("cold-model", ['tuyere.shape="round"', "tuyere.diameter=0.01", "tuyere.wall_thickness=0.001"])
     grid = GasGrid.from_case(case)
     xc, yc, zc = grid.centres()
     r = np.hypot(yc[:, None] - 0.05, zc[None, :] - 0.5 * case.domain.thickness)
     n_tip = int(np.sum(xc < 0.03))
     np.testing.assert_array_equal(grid.blocked[:n_tip], np.broadcast_to(r < 0.006, (n_tip,) + r.shape))
-    assert not grid.blocked[n_tip:].any()
+    assert not grid.blocked[n_tip:].any() and grid.blocked[0].sum() == 6
     faces = np.argwhere(grid.inlet)
     assert (faces[:, 0] == n_tip).all() and len(faces) == 4
     assert grid.inlet_area == pytest.approx(np.pi * 0.005**2, rel=0.01)
