@@ -229,3 +229,16 @@ def test_check_accepts_a_round_tuyere_for_the_gas_and_run_refuses_it(tmp_path, c
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("error: tuyere.shape = \"round\"") and err.count("\n") == 1
     assert not (tmp_path / "run").exists()
+
+
+def test_round_tuyere_reads_its_own_area_where_the_gas_is_not_involved(tmp_path):
+    """The correlations and similarity read the round opening's π D²/4 and D; the OpenFOAM peer, whose
+    blocks are the square box's, refuses a round tuyere in one line."""
+    from tuyere.correlations import case_inputs
+    from tuyere.openfoam import write_case
+
+    case = load_case("cold-model", ['tuyere.shape="round"', "tuyere.diameter=0.01", "tuyere.wall_thickness=0.001"])
+    ins = case_inputs(case)
+    assert ins["tuyere_area_m2"] == pytest.approx(np.pi * 0.01**2 / 4) and ins["tuyere_diameter_m"] == 0.01
+    with pytest.raises(CaseError, match=r"^tuyere\.shape: the OpenFOAM peer meshes the square"):
+        write_case(tmp_path / "of", case, bed_height=0.3, end_time=0.01)

@@ -78,6 +78,11 @@ class Tuyere(_Section):
         return 0.5 * self.side if self.shape == "square" else 0.5 * self.diameter + self.wall_thickness
 
     @property
+    def area(self) -> float:
+        """The opening's area, m²: side², or π D²/4."""
+        return self.side**2 if self.shape == "square" else math.pi * self.diameter**2 / 4
+
+    @property
     def hydraulic_diameter(self) -> float:
         """4 A / P of the opening, m: the square's side, the pipe's inner diameter."""
         return self.side if self.shape == "square" else self.diameter

@@ -417,9 +417,11 @@ CORRELATIONS: dict[str, Correlation] = {
 #: how each correlation input is read from a case (documented; tested)
 CASE_MAPPING = {
     "blast_velocity_m_s": "blast.velocity (velocity at the tuyere tip)",
-    "tuyere_diameter_m": "tuyere.side (the square tip's hydraulic diameter 4A/P = side)",
-    "tuyere_opening_m": "tuyere.side (the tip's height in the plane of the 2D slot: the slot correlations' D_T)",
-    "tuyere_area_m2": "tuyere.side ** 2",
+    "tuyere_diameter_m": ("tuyere.side (the square tip's hydraulic diameter 4A/P = side), or tuyere.diameter "
+                          "(round)"),
+    "tuyere_opening_m": ("tuyere.side, or tuyere.diameter (round): the tip's height in the plane of the 2D slot, the "
+                         "slot correlations' D_T"),
+    "tuyere_area_m2": "tuyere.side ** 2, or pi tuyere.diameter ** 2 / 4 (round)",
     "particle_diameter_m": "particles.diameter (mean)",
     "particle_density_kg_m3": "particles.density",
     "shape_factor": "1.0 by default (every preset uses spheres; no case key); pass shape_factor to change it",
@@ -447,9 +449,9 @@ def case_inputs(case, *, solid_fraction: float = 0.6, bed_height: float | None =
     height = bed_height if bed_height is not None else bed_volume_estimate(case, solid_fraction)
     return {
         "blast_velocity_m_s": case.blast.velocity,
-        "tuyere_diameter_m": t.side,
-        "tuyere_opening_m": t.side,
-        "tuyere_area_m2": t.side ** 2,
+        "tuyere_diameter_m": t.hydraulic_diameter,
+        "tuyere_opening_m": t.hydraulic_diameter,
+        "tuyere_area_m2": t.area,
         "particle_diameter_m": p.diameter,
         "particle_density_kg_m3": p.density,
         "shape_factor": float(shape_factor),

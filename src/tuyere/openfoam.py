@@ -303,9 +303,14 @@ def write_case(directory, case, *, bed_height: float, void_fraction: float = 0.4
     ``floor_probe_m`` (the far-side floor cell's centre, where both codes read the bed's pressure).
 
     Raises `CaseError` for what the peer cannot reproduce: a blast that is not one steady plateau from
-    t = 0 (ramps, schedules), an outlet pressure other than 0, a tuyere not on the left wall.
+    t = 0 (ramps, schedules), an outlet pressure other than 0, a tuyere not on the left wall, a round
+    tuyere (its blocks are the square box's).
     """
     from tuyere.gas import GasGrid, GasSolver
+
+    if case.tuyere.shape != "square":
+        raise CaseError(f"tuyere.shape: the OpenFOAM peer meshes the square tuyere's box only, not "
+                        f"{case.tuyere.shape!r}; tuyere.shape = \"square\" expected")
 
     if case.blast.schedule or case.blast.ramp_time > 0:
         raise CaseError("blast: the OpenFOAM peer runs a steady blast from t = 0; blast.schedule empty and "

@@ -6,7 +6,7 @@
 with u the blast velocity at the tuyere tip and phi the bed's solid fraction.
 Two beds are similar when their Froude numbers agree; the velocity that makes
 case B similar to case A is u_B = sqrt(Fr_s,A g d_B (rho_p,B - rho_g,B) / rho_g,B),
-and its flow rate Q_B = u_B * side_B^2 through the square tip.
+and its flow rate Q_B = u_B * A_B through the tip (side², or π D²/4 round).
 
 How close the bed is to fluidising (`fluidisation`): the blast spread over
 the slot's cross-section, U = Q / (length * thickness), against Ergun's
@@ -33,7 +33,7 @@ def froude_numbers(case, *, solid_fraction: float = 0.6) -> dict:
     rho_g, rho_p = case.gas.density, case.particles.density
     rho_s = solid_fraction * rho_p
     u, d = case.blast.velocity, case.particles.diameter
-    q = u * case.tuyere.side**2
+    q = u * case.tuyere.area
     return {
         "case": case.name,
         "blast_velocity_m_s": u,
@@ -104,7 +104,7 @@ def eisfeld_schnitzlein_minimum_fluidisation_velocity(d, rho_p, rho_g, mu, void_
 
 def fluidisation(case, *, solid_fraction: float = 0.6) -> dict:
     """Superficial blast velocity over the slot's cross-section, U_mf and their ratio (SI)."""
-    q = case.blast.velocity * case.tuyere.side**2
+    q = case.blast.velocity * case.tuyere.area
     u = q / (case.domain.length * case.domain.thickness)
     u_mf = minimum_fluidisation_velocity(case.particles.diameter, case.particles.density, case.gas.density,
                                          case.gas.viscosity, 1 - solid_fraction)
@@ -125,5 +125,5 @@ def similarity_report(case_a, case_b, *, solid_fraction: float = 0.6) -> dict:
         "a": froude_numbers(case_a, solid_fraction=solid_fraction) | fluidisation(case_a, solid_fraction=solid_fraction),
         "b": froude_numbers(case_b, solid_fraction=solid_fraction) | fluidisation(case_b, solid_fraction=solid_fraction),
         "b_similar_velocity_m_s": u_b,
-        "b_similar_flow_rate_m3_h": u_b * case_b.tuyere.side**2 * 3600,
+        "b_similar_flow_rate_m3_h": u_b * case_b.tuyere.area * 3600,
     }
