@@ -212,10 +212,18 @@ def test_round_tuyere_keys_are_checked(sets, match):
         load_case("cold-model", sets)
 
 
-def test_round_opening_the_grid_misses_names_gas_cells():
-    case = load_case("cold-model", ['tuyere.shape="round"', "tuyere.diameter=0.008", "tuyere.wall_thickness=0.001"])
+def test_round_opening_the_grid_misses_names_gas_cells(capsys):
+    """An 8 mm opening on 4.4 mm cells covers 2 faces, 78 % of its area: refused by the grid and by
+    ``tuyere check`` (one line, exit 2)."""
+    from tuyere.cli import main
+
+    sets = ['tuyere.shape="round"', "tuyere.diameter=0.008", "tuyere.wall_thickness=0.001"]
     with pytest.raises(CaseError, match=r"^gas\.cells: the tuyere's 8 mm round opening covers 2 faces .* 78% of its area"):
-        GasGrid.from_case(case)
+        GasGrid.from_case(load_case("cold-model", sets))
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "cold-model", *[a for s in sets for a in ("--set", s)]])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.startswith("error: gas.cells: ") and err.count("\n") == 1
 
 
 def test_check_accepts_a_round_tuyere_for_the_gas_and_run_refuses_it(tmp_path, capsys):

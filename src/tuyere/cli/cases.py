@@ -37,10 +37,13 @@ def show(name, overrides):
 @force_option
 @json_option
 def check(case, overrides, force, as_json):
-    """Validate CASE (a preset name or a .toml file) without running it."""
+    """Validate CASE (a preset name or a .toml file) without running it: its keys, its particles
+    and its gas grid (the tuyere's cells and inlet, `GasGrid.from_case`)."""
+    from tuyere.gas import GasGrid
     from tuyere.particles.shapes import check_particles
 
     c = load_case(case, overrides, force=force)
+    GasGrid.from_case(c)
     warnings = check_case(c, force=True) + check_particles(c, force=force)
     info = {
         "case": c.name,
