@@ -240,12 +240,16 @@ def test_check_accepts_a_round_tuyere_for_the_gas_and_run_refuses_it(tmp_path, c
 
 
 def test_round_tuyere_reads_its_own_area_where_the_gas_is_not_involved(tmp_path):
-    """The correlations and similarity read the round opening's π D²/4 and D; the OpenFOAM peer, whose
-    blocks are the square box's, refuses a round tuyere in one line."""
+    """The correlations and similarity read the round opening's π D²/4 and D; the settled-bed cache
+    keys it apart from the square; the OpenFOAM peer, whose blocks are the square box's, refuses a
+    round tuyere in one line."""
     from tuyere.correlations import case_inputs
     from tuyere.openfoam import write_case
 
     case = load_case("cold-model", ['tuyere.shape="round"', "tuyere.diameter=0.01", "tuyere.wall_thickness=0.001"])
+    from tuyere.io.cache import settled_bed_key
+
+    assert settled_bed_key(case) != settled_bed_key(load_case("cold-model"))  # a square's bed is not a round's
     ins = case_inputs(case)
     assert ins["tuyere_area_m2"] == pytest.approx(np.pi * 0.01**2 / 4) and ins["tuyere_diameter_m"] == 0.01
     with pytest.raises(CaseError, match=r"^tuyere\.shape: the OpenFOAM peer meshes the square"):

@@ -44,6 +44,9 @@ def settled_bed_key(case) -> str:
     """Hash of the case keys that decide the settled bed and of `packing_version`."""
     data = case.model_dump(mode="json")
     picked = {k: data[k] for k in _SECTIONS}
+    if case.tuyere.shape == "square":  # the round tuyere's keys: a square tuyere's bed keeps the key it had
+        for key in ("shape", "diameter", "wall_thickness"):
+            del picked["tuyere"][key]
     picked["settle_step"] = case.dem.settle_step
     picked["skin"] = case.dem.skin
     picked["packing_version"] = packing_version()
