@@ -163,6 +163,17 @@ def test_inlet_towards_minus_an_axis_feeds_the_cell_below_it():
     assert solver.mass_flow(state)["inlet_kg_s"] == pytest.approx(0.1 * grid.inlet_area)
 
 
+def test_rectangle_on_the_floor_is_the_floor_jets_inlet():
+    """A 0.1 x 0.06 m rectangle centred on the floor of tests/test_gas_channel.py's box picks the faces
+    that test sets by hand (x cells 3 and 4 of 8, the whole of z), blowing up (+y)."""
+    box = GasGrid.box((0.4, 0.6, 0.06), (8, 12, 3), ("wall", ("wall", "outlet"), "periodic"))
+    grid = box.with_geometry([], Rectangle((0.2, 0.0, 0.03), (0, 1, 0), size=(0.1, 0.06)))
+    by_hand = np.zeros((8, 13, 3), bool)
+    by_hand[3:5, 0, :] = True
+    np.testing.assert_array_equal(grid.inlet, by_hand)
+    assert grid.inlet_axis == 1 and grid.inlet_direction == 1
+
+
 def test_closed_mesh_blocks_the_cells_its_inside_holds(tmp_path):
     """A closed STL blocks the cells whose centres it holds: trimesh's 40 mm box and its 20 mm
     icosphere; an open mesh is refused."""

@@ -139,11 +139,11 @@ class _Inlet:
         raise NotImplementedError
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Disk(_Inlet):
     """A round opening of ``radius`` (m): a² + b² < radius²."""
 
-    radius: float = 0.0
+    radius: float
 
     @property
     def area(self) -> float:
@@ -153,12 +153,12 @@ class Disk(_Inlet):
         return a * a + b * b < self.radius**2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Annulus(_Inlet):
     """A ring between ``inner_radius`` and ``outer_radius`` (m)."""
 
-    inner_radius: float = 0.0
-    outer_radius: float = 0.0
+    inner_radius: float
+    outer_radius: float
 
     @property
     def area(self) -> float:
@@ -169,11 +169,11 @@ class Annulus(_Inlet):
         return (r2 >= self.inner_radius**2) & (r2 < self.outer_radius**2)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Rectangle(_Inlet):
     """A rectangle of sides ``size`` (m) along the plane's two axes (in x, y, z order)."""
 
-    size: tuple[float, float] = (0.0, 0.0)
+    size: tuple[float, float]
 
     @property
     def area(self) -> float:
