@@ -57,6 +57,7 @@ class BlastRun:
         self.meta_file = self.layout.checkpoint_meta
         self.frames = _frame_times(case)
         self.stepper = CoupledStepper(case, on_diverge=self._save_diverged_gas)
+        self.flow = None  # the case's discharge and feed (`tuyere.particles.flow`), set up by `run`
         self.meta = {"generation": 0, "frame": 0, "pressure_drop": [], "wall_s": 0.0, "coupling_steps": 0,
                      "exchange_to_gas": [0.0] * 3, "exchange_to_particles": [0.0] * 3}
 
@@ -73,6 +74,8 @@ class BlastRun:
         self.meta["generation"] = g
         self.meta["exchange_to_gas"] = self.stepper.exchange.to_gas.tolist()
         self.meta["exchange_to_particles"] = self.stepper.exchange.to_particles.tolist()
+        if self.flow is not None:
+            self.meta["flow"] = self.flow.counters.to_dict()
         self.meta["sha256"] = {p.name: rundir.file_sha256(p) for p in files.values()}
         rundir.write_json_atomic(self.meta_file, {**self.meta, "time": gas.time})
         for old in self.layout.checkpoint_files(g - 1).values():
@@ -130,6 +133,9 @@ class BlastRun:
                 raise CaseError(f"{path}: damaged (its SHA-256 differs from the one in checkpoint.json)")
         particles = load_state(files["particles"])
         count = RunDir(self.run_dir).summary().get("particles", particles.n_bodies)
+        if "flow" in meta:  # the bed the discharge and the feed left
+            f = meta["flow"]
+            count = f["initial"] + f["fed"] - f["discharged"]
         if particles.n_bodies != count:
             raise CaseError(f"{files['particles']}: {particles.n_bodies} particles, the run's bed has {count}")
         n_walls = len(self.stepper.dem.walls)
@@ -147,6 +153,9 @@ class BlastRun:
     # ------------------------------------------------------------ frames
     def write_frame(self, particles, gas) -> None:
         i = self.meta["frame"]
+        if self.flow is not None:  # [t s, N, kg fed, kg discharged] at each frame
+            c = self.flow.counters
+            self.meta.setdefault("flow_frames", []).append([gas.time, particles.count, c.fed_kg, c.discharged_kg])
         write_particle_snapshot(snapshot_path(self.run_dir, i, "p"), time=gas.time, step=particles.step,
                                 position=particles.position, velocity=particles.velocity, radius=particles.radius,
                                 body=particles.body, bodies=particles.bodies)
@@ -158,6 +167,14 @@ class BlastRun:
     def run(self, particles, gas=None, *, quiet: bool = False, flag=None) -> dict:
         """Blast from ``particles`` (and ``gas``, when resuming) to ``time.end``."""
         case = self.case
+        if case.flow is not None:
+            from tuyere.particles.flow import BedFlow, FlowCounters
+
+            self.flow = BedFlow(case, self.stepper.dem, particles)
+            if gas is None:
+                self.flow.check_start(particles)
+            else:
+                self.flow.counters = FlowCounters(**self.meta["flow"])
         if gas is None:
             gas = self.stepper.initial_gas(particles)
             self.write_frame(particles, gas)
@@ -174,6 +191,8 @@ class BlastRun:
                 gas = self.stepper.advance(particles, gas, n)
                 steps_dem += n
                 self.meta["coupling_steps"] += 1
+                if self.flow is not None and self.flow.due(self.meta["coupling_steps"]):
+                    particles = self.flow.apply(particles, gas.time)
                 self.meta["wall_s"] = time.perf_counter() - wall0
                 bar.update(gas.time, n)
                 if gas.time >= t_frame - 0.5 * self.stepper.dem.dt:
@@ -190,6 +209,8 @@ class BlastRun:
     def summary(self, particles, gas) -> dict:
         ex = self.stepper.exchange
         dp = self.meta["pressure_drop"]
+        flow = {} if self.flow is None else {
+            "flow": {**self.flow.balance(particles), "frames": self.meta.get("flow_frames", [])}}
         return {
             "particles": int(particles.n_bodies),
             "blast_velocity_m_s": self.case.blast.velocity,
@@ -202,5 +223,6 @@ class BlastRun:
             "bed_pressure_drop_final_pa": dp[-1][1] if dp else None,
             "momentum_to_gas_Ns": ex.to_gas.tolist(),
             "momentum_to_particles_Ns": ex.to_particles.tolist(),
+            **flow,
         }
 

@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
@@ -331,6 +332,84 @@ class Morphology(_Section):
                                   "plateau its void is measured over, a fraction of its duration (0.5: its second half)")
 
 
+Vec3 = tuple[float, float, float]
+
+
+class Discharge(_Section):
+    """The outlet: particles whose centre lies in its region at a flow event are removed.
+
+    ``region = "box"``: the axis-aligned box lo..hi (e.g. a slot in the floor region). ``region =
+    "orifice"``: the disk of ``radius`` about ``centre`` in the plane of unit normal ``normal`` (pointing out
+    of the bed, the way the particles leave): a centre x is removed when it is past the plane,
+    (x - c).n > 0, within the disk's radius of its axis, |(x - c) - ((x - c).n) n| < radius.
+    """
+
+    region: Literal["box", "orifice"] = Field("box", description="box (lo, hi) or orifice (centre, normal, radius)")
+    lo: Vec3 | None = Field(None, description="box: lowest corner, m")
+    hi: Vec3 | None = Field(None, description="box: highest corner, m")
+    centre: Vec3 | None = Field(None, description="orifice: centre of the disk, m")
+    normal: Vec3 | None = Field(None, description="orifice: normal of the disk, out of the bed (any length)")
+    radius: float | None = Field(None, gt=0, description="orifice: radius of the disk, m")
+
+    @model_validator(mode="after")
+    def _keys(self):
+        """The region's own keys, and no other region's."""
+        need = ("lo", "hi") if self.region == "box" else ("centre", "normal", "radius")
+        other = ("centre", "normal", "radius") if self.region == "box" else ("lo", "hi")
+        for key in need:
+            if getattr(self, key) is None:
+                raise ValueError(f"{key}: missing; region {self.region!r} needs {', '.join(need)}")
+        for key in other:
+            if getattr(self, key) is not None:
+                raise ValueError(f"{key}: given, but region {self.region!r} does not take it")
+        if self.region == "box" and not all(a < b for a, b in zip(self.lo, self.hi)):
+            raise ValueError(f"lo < hi expected on each axis, got lo = {list(self.lo)}, hi = {list(self.hi)}")
+        if self.region == "orifice" and not math.hypot(*self.normal) > 0:
+            raise ValueError("normal: a non-zero vector expected")
+        return self
+
+    def contains(self, x: np.ndarray) -> np.ndarray:
+        """(N,) bool: the centres ``x`` (N, 3), m, that the discharge removes."""
+        x = np.asarray(x, float).reshape(-1, 3)
+        if self.region == "box":
+            return np.all((x >= np.array(self.lo)) & (x <= np.array(self.hi)), axis=1)
+        n = np.array(self.normal, float)
+        n /= np.linalg.norm(n)
+        r = x - np.array(self.centre)
+        s = r @ n
+        lateral = r - s[:, None] * n
+        return (s > 0) & (np.einsum("ij,ij->i", lateral, lateral) < self.radius**2)
+
+
+class Feed(_Section):
+    """The inlet: new particles of the case's size distribution and material, placed at rest without overlap
+    in the box lo..hi (random sequential addition), at a mass rate or to keep the bed's height
+    (`tuyere.particles.flow`)."""
+
+    lo: Vec3 = Field(description="lowest corner of the inlet box, m")
+    hi: Vec3 = Field(description="highest corner of the inlet box, m")
+    rate: float | None = Field(None, ge=0, description="mass fed per second, kg/s")
+    bed_height: float | None = Field(None, gt=0, description="the bed height to keep, m: the 95th percentile "
+                                     "of the particle centres' y, fed back to it whenever it falls below")
+
+    @model_validator(mode="after")
+    def _one_mode(self):
+        if (self.rate is None) == (self.bed_height is None):
+            raise ValueError("give rate (kg/s) or bed_height (m), one of the two")
+        if not all(a < b for a, b in zip(self.lo, self.hi)):
+            raise ValueError(f"lo < hi expected on each axis, got lo = {list(self.lo)}, hi = {list(self.hi)}")
+        return self
+
+
+class Flow(_Section):
+    """Particles in and out during the blast (`tuyere.particles.flow`): a discharge (outlet), a feed (inlet),
+    or both, acting at flow events every ``every`` coupling steps."""
+
+    every: int = Field(1, ge=1, description="coupling steps between flow events")
+    discharge: Discharge | None = None
+    feed: Feed | None = None
+
+
 class Case(_Section):
     """A whole case: every section of the paper's setup."""
 
@@ -349,6 +428,7 @@ class Case(_Section):
     coupling: Coupling = Field(default_factory=Coupling)
     time: Time = Field(default_factory=Time)
     morphology: Morphology = Field(default_factory=Morphology)
+    flow: Flow | None = Field(None, description="particles in and out during the blast; none by default")
 
     @model_validator(mode="after")
     def _schedule(self):
@@ -448,6 +528,44 @@ class Case(_Section):
         n = round(step / dem_step)
         if n < 1 or abs(n * dem_step - step) > 1e-6 * step:
             raise ValueError(f"gas.step: {step:g} s is not a whole number of DEM steps (dem.step = {dem_step:g} s)")
+        return self
+
+    @model_validator(mode="after")
+    def _flow(self):
+        """Regions inside the slot, a discharge that leaves some of the charge, an inlet box that holds one
+        particle; spheres only."""
+        f = self.flow
+        if f is None:
+            return self
+        d = self.domain
+        size = (d.length, d.height, d.thickness)
+        inside = lambda x: all(-1e-12 <= a <= b + 1e-12 for a, b in zip(x, size))
+        if self.particles.shape != "sphere":
+            raise ValueError(f"flow: the discharge and the feed take spheres only; particles.shape = "
+                             f"{self.particles.shape!r} (clumps) is not supported")
+        o = f.discharge
+        if o is not None:
+            if o.region == "box" and not (inside(o.lo) and inside(o.hi)):
+                raise ValueError(f"flow.discharge: the box {list(o.lo)}..{list(o.hi)} m reaches outside the slot "
+                                 f"0..{list(size)} m")
+            if o.region == "orifice" and not inside(o.centre):
+                raise ValueError(f"flow.discharge.centre: {list(o.centre)} m lies outside the slot 0..{list(size)} m")
+            top = self.settle.fill_height or d.height
+            corners = [(x, y, z) for x in (0.0, d.length) for y in (0.0, top) for z in (0.0, d.thickness)]
+            if o.contains(np.array(corners)).all():
+                raise ValueError(f"flow.discharge: the region holds the whole charge region (x 0..{d.length:g}, "
+                                 f"y 0..{top:g}, z 0..{d.thickness:g} m): it would remove the whole bed at the start")
+        i = f.feed
+        if i is not None:
+            if not (inside(i.lo) and inside(i.hi)):
+                raise ValueError(f"flow.feed: the box {list(i.lo)}..{list(i.hi)} m reaches outside the slot "
+                                 f"0..{list(size)} m")
+            d_max = 2 * self.particles.radius_max
+            if min(b - a for a, b in zip(i.lo, i.hi)) < d_max:
+                raise ValueError(f"flow.feed: the box {list(i.lo)}..{list(i.hi)} m cannot hold one particle of "
+                                 f"diameter {d_max:g} m (each side at least that expected)")
+            if i.bed_height is not None and i.bed_height > d.height:
+                raise ValueError(f"flow.feed.bed_height: {i.bed_height:g} m is above domain.height = {d.height:g} m")
         return self
 
     @property
