@@ -340,8 +340,9 @@ class Discharge(_Section):
 
     ``region = "box"``: the axis-aligned box lo..hi (e.g. a slot in the floor region). ``region =
     "orifice"``: the disk of ``radius`` about ``centre`` in the plane of unit normal ``normal`` (pointing out
-    of the bed, the way the particles leave): a centre x is removed when it is past the plane,
-    (x - c).n > 0, within the disk's radius of its axis, |(x - c) - ((x - c).n) n| < radius.
+    of the bed, the way the particles leave): a centre x is removed when it has reached or passed the
+    plane, (x - c).n >= 0, within the disk's radius of its axis, |(x - c) - ((x - c).n) n| <= radius. Both
+    regions are closed (a centre on their boundary is in).
     """
 
     region: Literal["box", "orifice"] = Field("box", description="box (lo, hi) or orifice (centre, normal, radius)")
@@ -378,7 +379,7 @@ class Discharge(_Section):
         r = x - np.array(self.centre)
         s = r @ n
         lateral = r - s[:, None] * n
-        return (s > 0) & (np.einsum("ij,ij->i", lateral, lateral) < self.radius**2)
+        return (s >= 0) & (np.einsum("ij,ij->i", lateral, lateral) <= self.radius**2)
 
 
 class Feed(_Section):

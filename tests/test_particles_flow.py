@@ -1,0 +1,208 @@
+"""Particles in and out (`tuyere.particles.flow`): the discharge, the feed, their accounting and a resume."""
+
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from tuyere.case import load_case
+from tuyere.cli import main
+from tuyere.io.snapshots import list_snapshots
+from tuyere.particles import DEMSystem, pack
+from tuyere.particles.flow import BedFlow, bed_height
+
+SMALL = ["particles.count=300", "settle.max_time=1.5"]
+#: a floor slot of tiny (0.6 x 1.0 x 0.0443 m) the bed drains through, and an inlet box near the top
+SLOT = ["flow.discharge.lo=[0.25, 0, 0]", "flow.discharge.hi=[0.35, 0.03, 0.0443]"]
+INLET = ["flow.feed.lo=[0.02, 0.7, 0]", "flow.feed.hi=[0.58, 0.95, 0.0443]"]
+BLAST = SMALL + ["time.end=0.08", "time.checkpoint_interval=0.04", "morphology.window=[0, 0.08]"]
+
+
+def _case(*extra):
+    return load_case("tiny", SMALL + list(extra))
+
+
+def _gaps(state, new):
+    """Least gap, m, between each of the rows ``new`` and every other sphere (periodic z)."""
+    lz = 0.0443
+    out = []
+    for i in new:
+        d = state.position - state.position[i]
+        d[:, 2] -= lz * np.round(d[:, 2] / lz)
+        gap = np.sqrt(np.einsum("ij,ij->i", d, d)) - state.radius - state.radius[i]
+        gap[i] = np.inf
+        out.append(gap.min())
+    return np.array(out)
+
+
+def test_discharge_removes_the_spheres_that_crossed_and_none_other():
+    case = _case(*SLOT)
+    state = pack(case)
+    system = DEMSystem.from_case(case, case.dem.step)
+    flow = BedFlow(case, system, state, state.time)
+    gone = 0
+    for _ in range(12):
+        system.step(state, 250)
+        x = state.position.copy()
+        x[:, 2] %= 0.0443
+        crossed = case.flow.discharge.contains(x)
+        before, mass = state.position.copy(), state.mass.copy()
+        new = flow.apply(state, state.time)
+        assert new.count == state.count - crossed.sum()
+        assert np.array_equal(new.position, before[~crossed])  # the others kept, in order, untouched
+        assert np.array_equal(new.mass, mass[~crossed])
+        gone += int(crossed.sum())
+        state = new
+    assert gone > 0 and flow.counters.discharged == gone
+    b = flow.balance(state)
+    assert b["balance"] == 0 and abs(b["balance_kg"]) < 1e-15
+    assert b["current"] == 300 - gone and b["fed"] == 0
+
+
+def test_an_orifice_removes_the_centres_past_its_disk():
+    case = _case("flow.discharge.region=\"orifice\"", "flow.discharge.centre=[0.3, 0.05, 0.02]",
+                 "flow.discharge.normal=[0, -2, 0]", "flow.discharge.radius=0.04")
+    x = np.array([[0.3, 0.04, 0.02], [0.33, 0.01, 0.02], [0.35, 0.04, 0.02], [0.3, 0.06, 0.02]])
+    assert case.flow.discharge.contains(x).tolist() == [True, True, False, False]
+
+
+def test_feed_at_a_rate_feeds_its_mass_within_one_sphere_without_overlap():
+    rate = 0.5
+    case = _case(*INLET, f"flow.feed.rate={rate}", "particles.diameter=0.018",
+                 "particles.diameter_min=0.016", "particles.diameter_max=0.02")
+    state = pack(case)
+    system = DEMSystem.from_case(case, case.dem.step)
+    t0 = state.time
+    flow = BedFlow(case, system, state, t0)
+    m_max = 4 / 3 * math.pi * 0.01**3 * 1000.0
+    radii = []
+    for _ in range(10):
+        system.step(state, 200)
+        n = state.count
+        state = flow.apply(state, state.time)
+        fed = flow.counters.fed_kg
+        assert 0 <= rate * (state.time - t0) - fed < m_max  # R t less at most one sphere
+        new = np.arange(n, state.count)
+        assert (_gaps(state, new) >= 0).all()  # placed clear of every sphere
+        assert np.all((state.position[new] - state.radius[new, None] >= np.array(case.flow.feed.lo))
+                      & (state.position[new] + state.radius[new, None] <= np.array(case.flow.feed.hi)))
+        radii += state.radius[new].tolist()
+    assert np.all((np.array(radii) >= 0.008) & (np.array(radii) <= 0.01)) and np.ptp(radii) > 0
+    assert flow.counters.fed > 5 and flow.balance(state)["balance"] == 0
+
+
+def test_a_feed_event_is_the_same_whatever_came_before():
+    """The draws of event k are seeded by (seed, k): two flows at the same event count and bed feed the same."""
+    case = _case(*INLET, "flow.feed.rate=0.5")
+    state = pack(case)
+    system = DEMSystem.from_case(case, case.dem.step)
+    a, b = BedFlow(case, system, state), BedFlow(case, system, state)
+    b.counters.events = a.counters.events = 3
+    sa, sb = a.apply(state, 0.05), b.apply(state, 0.05)
+    assert sa.count > state.count and np.array_equal(sa.position, sb.position)
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return tmp_path_factory.mktemp("flow")
+
+
+@pytest.fixture(scope="module")
+def settled(root):
+    from tuyere import runner
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TUYERE_CACHE", str(root / "cache"))
+        return runner.cached_settled_bed(_case(), quiet=True)
+
+
+def test_feed_keeps_the_bed_height_within_a_diameter(settled):
+    """Drained through the floor slot, fed whenever the 95th percentile of y falls below the target: after
+    the first charge has landed the height stays within one diameter (d = 20 mm) of the target. A charge
+    makes up the deficit at the bed's own mean density to within one sphere, so what is left is the
+    height's fall between two charges (the slot drains a few spheres per 0.1 s) and the percentile's
+    own jumps when a sphere crosses it: both below a diameter here."""
+    state = settled.copy()
+    target = bed_height(state) + 0.02
+    case = _case(*SLOT, "flow.feed.lo=[0.02, 0.2, 0]", "flow.feed.hi=[0.58, 0.3, 0.0443]",
+                 f"flow.feed.bed_height={target}")
+    system = DEMSystem.from_case(case, case.dem.step)
+    flow = BedFlow(case, system, state, state.time)
+    heights = []
+    for _ in range(40):
+        system.step(state, 250)
+        state = flow.apply(state, state.time)
+        heights.append(bed_height(state))
+    assert flow.counters.fed > 0 and flow.counters.discharged > 0
+    late = np.array(heights[10:])
+    assert np.all(np.abs(late - target) < 0.02), (target, late.min(), late.max())
+    assert flow.balance(state)["balance"] == 0
+
+
+@pytest.fixture(scope="module")
+def blasts(root, settled):
+    """A blast with the slot and a rate feed, whole and killed after its checkpoint of t = 0.04 s."""
+    from tuyere import blast, runner
+
+    class Killed(BaseException):
+        pass
+
+    case = load_case("tiny", BLAST + SLOT + INLET + ["flow.feed.rate=0.5", "flow.every=2"])
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("TUYERE_CACHE", str(root / "cache"))
+        runner.blast_case(case, root / "whole", quiet=True)
+        checkpoint = blast.BlastRun.checkpoint
+
+        def kill_after_the_second(self, particles, gas):
+            checkpoint(self, particles, gas)
+            if self.meta["generation"] == 2:
+                raise Killed
+
+        mp.setattr(blast.BlastRun, "checkpoint", kill_after_the_second)
+        with pytest.raises(Killed):
+            runner.blast_case(case, root / "killed", quiet=True)
+        (root / "killed" / "lock").unlink(missing_ok=True)
+    return root
+
+
+def test_blast_with_discharge_and_feed_accounts_for_its_mass(blasts):
+    s = json.loads((blasts / "whole" / "summary.json").read_text())
+    f = s["flow"]
+    assert f["fed"] > 0 and f["discharged"] > 0 and f["balance"] == 0 and abs(f["balance_kg"]) < 1e-12
+    assert s["particles"] == f["current"] == 300 + f["fed"] - f["discharged"]
+    assert [n for _, n, _, _ in f["frames"]][0] == 300 and len(f["frames"]) == 5
+    counts = {len(h5py.File(p)["radius"]) for p in list_snapshots(blasts / "whole")}
+    assert len(counts) > 1  # frames of a varying N written (and read by the morphology: the run is done)
+    assert s["stage"] == "done"
+
+
+def test_resume_with_discharge_and_feed_is_bit_for_bit(blasts, monkeypatch):
+    from test_runner import _assert_same_blast
+
+    from tuyere import runner
+
+    monkeypatch.setenv("TUYERE_CACHE", str(blasts / "cache"))
+    run = blasts / "killed"
+    assert json.loads((run / "summary.json").read_text())["stage"] == "blasting"
+    runner.resume(run, quiet=True)
+    s, w = _assert_same_blast(run, blasts / "whole")
+    assert s["flow"] == w["flow"]
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["flow.discharge.lo=[0, 0, 0]", "flow.discharge.hi=[0.6, 1.0, 0.0443]"], "remove the whole bed at the start"),
+    (["flow.discharge.region=\"orifice\"", "flow.discharge.centre=[0.3, 1.0, 0.02]", "flow.discharge.normal=[0, -1, 0]",
+      "flow.discharge.radius=1.0"], "remove the whole bed at the start"),
+    (["flow.discharge.lo=[0.25, -0.1, 0]", "flow.discharge.hi=[0.35, 0.03, 0.0443]"], "reaches outside the slot"),
+    (INLET + ["flow.feed.rate=-1"], "flow.feed.rate"),
+    (["flow.feed.lo=[0.1, 0.8, 0]", "flow.feed.hi=[0.115, 0.9, 0.0443]", "flow.feed.rate=1"], "cannot hold one particle"),
+    (INLET, "give rate (kg/s) or bed_height (m)"),
+    (INLET + ["flow.feed.rate=1", "particles.shape=\"dimer\""], "spheres only"),
+])
+def test_bad_flow_is_one_line_exit_2(extra, words, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "tiny", *[a for o in extra for a in ("--set", o)]])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and words in err and err.count("\n") == 1 and err.startswith("error: ")
