@@ -11,7 +11,7 @@ from tuyere.case import load_case
 from tuyere.cli import main
 from tuyere.io.snapshots import list_snapshots
 from tuyere.particles import DEMSystem, pack
-from tuyere.particles.flow import BedFlow, bed_height
+from tuyere.particles.flow import BedFlow
 
 SMALL = ["particles.count=300", "settle.max_time=1.5"]
 #: a floor slot of tiny (0.6 x 1.0 x 0.0443 m) the bed drains through, and an inlet box near the top
@@ -119,25 +119,26 @@ def settled(root):
 
 
 def test_feed_keeps_the_bed_height_within_a_diameter(settled):
-    """Drained through the floor slot, fed whenever the 95th percentile of y falls below the target: after
-    the first charge has landed the height stays within one diameter (d = 20 mm) of the target. A charge
-    makes up the deficit at the bed's own mean density to within one sphere, so what is left is the
-    height's fall between two charges (the slot drains a few spheres per 0.1 s) and the percentile's
-    own jumps when a sphere crosses it: both below a diameter here."""
+    """Drained through the floor slot (about 100 spheres a second, a third of the bed) and fed whenever
+    the bed height falls below its settled value, the height stays within one diameter (d = 20 mm) of it
+    over a second. A charge makes up the deficit at the bed's own mass per height to within one sphere,
+    so what is left is the height's fall between two charges (a charge waits for the last to leave the
+    inlet box: ~0.1 s of draining, a few mm) and the landing's rearrangement; spheres in flight are not
+    counted (`BedFlow.bed`)."""
     state = settled.copy()
-    target = bed_height(state) + 0.02
-    case = _case(*SLOT, "flow.feed.lo=[0.02, 0.2, 0]", "flow.feed.hi=[0.58, 0.3, 0.0443]",
-                 f"flow.feed.bed_height={target}")
-    system = DEMSystem.from_case(case, case.dem.step)
+    inlet = ["flow.feed.lo=[0.02, 0.2, 0]", "flow.feed.hi=[0.58, 0.26, 0.0443]"]
+    system = DEMSystem.from_case(_case(), 5e-5)
+    target = BedFlow(_case(*SLOT, *inlet, "flow.feed.bed_height=0.5"), system, state).bed_height(state)
+    case = _case(*SLOT, *inlet, f"flow.feed.bed_height={target}")
     flow = BedFlow(case, system, state, state.time)
     heights = []
-    for _ in range(40):
+    for _ in range(80):
         system.step(state, 250)
         state = flow.apply(state, state.time)
-        heights.append(bed_height(state))
-    assert flow.counters.fed > 0 and flow.counters.discharged > 0
-    late = np.array(heights[10:])
-    assert np.all(np.abs(late - target) < 0.02), (target, late.min(), late.max())
+        heights.append(flow.bed_height(state))
+    c = flow.counters
+    assert c.discharged > 50 and abs(c.fed - c.discharged) < 20  # the feed made up what the slot drained
+    assert np.all(np.abs(np.array(heights) - target) < 0.02), (target, min(heights), max(heights))
     assert flow.balance(state)["balance"] == 0
 
 

@@ -390,8 +390,9 @@ class Feed(_Section):
     lo: Vec3 = Field(description="lowest corner of the inlet box, m")
     hi: Vec3 = Field(description="highest corner of the inlet box, m")
     rate: float | None = Field(None, ge=0, description="mass fed per second, kg/s")
-    bed_height: float | None = Field(None, gt=0, description="the bed height to keep, m: the 95th percentile "
-                                     "of the particle centres' y, fed back to it whenever it falls below")
+    bed_height: float | None = Field(None, gt=0, description="the bed height to keep, m: the mean over x "
+                                     "columns of the highest centre of the bed's spheres (tuyere.particles.flow), "
+                                     "fed back to it whenever it falls below")
 
     @model_validator(mode="after")
     def _one_mode(self):

@@ -10,6 +10,9 @@ Whether the run reached the stable stage that the morphology window assumes, at 
 - the particles' translational kinetic energy (`kinetic_energy`) of each stored snapshot;
 - the morphology window, and ``void_stable_from_s`` where the summary has it (the earliest start from
   which every window of the same length gives the same void, `tuyere.morphology.uncertainty.stable_from`).
+
+With the case's ``[flow]`` (`tuyere.particles.flow`), history.json also holds the bed's particle count and
+the kg fed and discharged so far at each frame (``flow_time_s``, ``particles``, ``fed_kg``, ``discharged_kg``).
 """
 
 from __future__ import annotations
@@ -66,6 +69,11 @@ def run_history(run_dir, case=None) -> dict:
             "void_time_s": frames.get("times_s") or [], "void_area_mm2": frames.get("area_mm2", []),
             "void_depth_mm": frames.get("depth_mm", []), "void_height_mm": frames.get("height_mm", []),
             "morphology_window_s": [float(v) for v in case.morphology.window],
+            # with [flow]: the bed's count and the kg fed and discharged so far at each frame
+            **({"flow_time_s": [row[0] for row in s["flow"]["frames"]],
+                "particles": [row[1] for row in s["flow"]["frames"]],
+                "fed_kg": [row[2] for row in s["flow"]["frames"]],
+                "discharged_kg": [row[3] for row in s["flow"]["frames"]]} if "flow" in s else {}),
             "stable_from_s": s.get("void_stable_from_s")}
 
 

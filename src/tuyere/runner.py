@@ -448,6 +448,11 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
         raise
     rundir.update_summary(run_dir, stage="blasted", **fields)
     rundir.log(run_dir, f"blast done: {fields['simulated_s']:.3f} s simulated in {fields['blast_wall_time_s']:.1f} s")
+    if "flow" in fields:
+        f = fields["flow"]
+        rundir.log(run_dir, f"flow: {f['initial']} particles ({f['initial_kg']:.6g} kg) + fed {f['fed']} "
+                            f"({f['fed_kg']:.6g} kg) - discharged {f['discharged']} ({f['discharged_kg']:.6g} kg) = "
+                            f"{f['current']} ({f['current_kg']:.6g} kg; balance {f['balance_kg']:.3g} kg)")
     strip = frame_strip(run_dir / "frames.png", run_dir, case)
     res, _ = morph_run(run_dir)
     if case.blast.schedule is not None:

@@ -13,9 +13,15 @@ At each flow event (every ``flow.every`` coupling steps of the blast, between tw
    - ``rate`` R kg/s: the mass due accumulates, D += R (t - t_last), and spheres are fed while the next
      drawn one fits in it, D -= m; so after any event the fed mass is R t less at most one sphere's
      mass (while the box has room);
-   - ``bed_height`` H_t m: the bed height H is the 95th percentile of the centres' y. When H < H_t and no
-     centre lies in the inlet box (the last charge has left it), the feed charges the mass that raises
-     the bed to H_t at its own mean density: M(y < H) (H_t - H) / H, to within one sphere's mass.
+   - ``bed_height`` H_t m: the bed height H is the mean over the slot's columns (x strips two largest
+     diameters wide, all z) of the highest centre in each (0 in an empty one), counting the spheres of
+     the bed only: not those in the inlet box (a charge not yet released) nor those below it falling
+     faster than sqrt(2 g R_min) (a sphere released at rest in the box leaves it at least that fast: a
+     charge in flight). When H < H_t and no centre lies in the inlet box (the last charge has left it),
+     the feed charges the mass that raises the bed to H_t at its own mean mass per height,
+     M_bed (H_t - H) / H, to within one sphere's mass. The columns' mean sees a crater (a bed that
+     ratholes above a narrow outlet), which a percentile of all the centres' y, held up by the spheres
+     left on the sides, does not.
 
 The draws of event k come from ``numpy.random.default_rng([particles.seed, FEED_STREAM, k])``: an event's
 spheres depend on the seed, the event count and the bed, not on the run's history before it, so that a
@@ -40,8 +46,6 @@ from tuyere.particles.state import ParticleState
 FEED_STREAM = 27
 #: random positions tried for one sphere before the inlet box counts as full
 ATTEMPTS = 100
-#: the percentile of the centres' y that is the bed height
-HEIGHT_PERCENTILE = 95.0
 
 
 @dataclass
@@ -65,11 +69,6 @@ class FlowCounters:
         return asdict(self)
 
 
-def bed_height(state: ParticleState) -> float:
-    """The bed height, m: the `HEIGHT_PERCENTILE` th percentile of the centres' y (linear interpolation)."""
-    return float(np.percentile(state.position[:, 1], HEIGHT_PERCENTILE))
-
-
 class BedFlow:
     """The discharge and feed of a case (``case.flow``) on the spheres that ``system`` steps.
 
@@ -91,6 +90,7 @@ class BedFlow:
         self.flow, self.particles = case.flow, case.particles
         self.system = system
         self.z0, self.lz = system.lo[2], system.hi[2] - system.lo[2]
+        self.length = case.domain.length
         self.counters = FlowCounters(initial=state.count, initial_kg=float(state.mass.sum()), last_time=time)
 
     def check_start(self, state: ParticleState) -> None:
@@ -99,6 +99,34 @@ class BedFlow:
         if self.flow.discharge is not None and self._discharged(state).all():
             raise CaseError(f"flow.discharge: the region holds all {state.count} particles of the bed: it would "
                             "remove the whole bed at the start")
+
+    def _in_box(self, position) -> np.ndarray:
+        """(N,) bool: the centres in the inlet box (z in the periodic slot)."""
+        x = position.copy()
+        x[:, 2] = self.z0 + np.mod(x[:, 2] - self.z0, self.lz)
+        return np.all((x >= np.array(self.flow.feed.lo)) & (x <= np.array(self.flow.feed.hi)), axis=1)
+
+    def bed(self, position, velocity) -> np.ndarray:
+        """(N,) bool: the spheres of the bed (centres (N, 3) m, velocities (N, 3) m/s), those neither in
+        the inlet box nor falling below it faster than sqrt(2 g R_min) (all of them without a feed)."""
+        if self.flow.feed is None:
+            return np.ones(len(position), bool)
+        g = np.linalg.norm(self.system.gravity)
+        fast = np.einsum("ij,ij->i", velocity, velocity) > 2 * g * self.particles.radius_min
+        return ~self._in_box(position) & ~(fast & (position[:, 1] < self.flow.feed.lo[1]))
+
+    def bed_height(self, state: ParticleState) -> float:
+        """The bed height of ``state``, m (the module docstring): the mean over the columns (x strips of
+        width 2 d_max, all z) of the highest centre of the bed's spheres (`bed`) in each, 0 in an empty one."""
+        return self._height(state.position, state.velocity)
+
+    def _height(self, position, velocity) -> float:
+        y = position[self.bed(position, velocity)]
+        n = max(1, math.floor(self.length / (4 * self.particles.radius_max)))
+        column = np.clip((y[:, 0] / self.length * n).astype(np.int64), 0, n - 1)
+        top = np.zeros(n)
+        np.maximum.at(top, column, y[:, 1])
+        return float(top.mean())
 
     def due(self, coupling_step: int) -> bool:
         """Whether coupling step ``coupling_step`` (counted from 1) ends with a flow event."""
@@ -144,13 +172,11 @@ class BedFlow:
             c.due_kg += f.rate * (time - c.last_time)
             mass = c.due_kg
         else:
-            h = float(np.percentile(pos[:, 1], HEIGHT_PERCENTILE)) if len(pos) else 0.0
-            z = self.z0 + np.mod(pos[:, 2] - self.z0, self.lz)
-            busy = np.all((pos[:, :2] >= lo[:2]) & (pos[:, :2] <= hi[:2]), axis=1) & (z >= lo[2]) & (z <= hi[2])
-            if h >= f.bed_height or busy.any():
+            vel, mass = state.velocity[keep], state.mass[keep]
+            h = self._height(pos, vel)
+            if h >= f.bed_height or h <= 0 or self._in_box(pos).any():
                 return none
-            below = pos[:, 1] < h
-            mass = float(state.mass[keep][below].sum()) * (f.bed_height - h) / h if h > 0 else math.inf
+            mass = float(mass[self.bed(pos, vel)].sum()) * (f.bed_height - h) / h
         rng = np.random.default_rng([self.particles.seed, FEED_STREAM, c.events])
         p = self.particles
         rho = p.density
