@@ -168,15 +168,23 @@ def blasts(root, settled):
     return root
 
 
-def test_blast_with_discharge_and_feed_accounts_for_its_mass(blasts):
+def test_blast_with_discharge_and_feed_accounts_for_its_mass(blasts, tmp_path):
+    from tuyere.io.rundir import RunDir
+    from tuyere.movie import render_frames
+
     s = json.loads((blasts / "whole" / "summary.json").read_text())
     f = s["flow"]
     assert f["fed"] > 0 and f["discharged"] > 0 and f["balance"] == 0 and abs(f["balance_kg"]) < 1e-12
     assert s["particles"] == f["current"] == 300 + f["fed"] - f["discharged"]
     assert [n for _, n, _, _ in f["frames"]][0] == 300 and len(f["frames"]) == 5
     counts = {len(h5py.File(p)["radius"]) for p in list_snapshots(blasts / "whole")}
-    assert len(counts) > 1  # frames of a varying N written (and read by the morphology: the run is done)
-    assert s["stage"] == "done"
+    assert len(counts) > 1  # frames of a varying N written, and read by the morphology (the run is done),
+    assert s["stage"] == "done"  # the history and the movie's frames
+    history = json.loads((blasts / "whole" / "history.json").read_text())
+    assert history["particles"] == [n for _, n, _, _ in f["frames"]]
+    snaps = list_snapshots(blasts / "whole")
+    assert len(render_frames(snaps, tmp_path, RunDir(blasts / "whole").case(), workers=1)) == 5
+    assert "flow: 300 particles" in (blasts / "whole" / "log.txt").read_text()
 
 
 def test_resume_with_discharge_and_feed_is_bit_for_bit(blasts, monkeypatch):

@@ -66,6 +66,7 @@ class FlowCounters:
     full: int = 0
 
     def to_dict(self) -> dict:
+        """The counters as JSON takes them (``FlowCounters(**d)`` gives them back, floats to the bit)."""
         return asdict(self)
 
 
