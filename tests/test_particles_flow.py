@@ -118,6 +118,27 @@ def settled(root):
         return runner.cached_settled_bed(_case(), quiet=True)
 
 
+def test_a_changed_state_keeps_its_chunks_and_the_kept_pairs_springs(settled):
+    case = _case()
+    state = settled.copy()
+    system = DEMSystem.from_case(case, case.dem.step)
+    system.step(state, 10)  # a bed in contact: springs to keep
+    keep = state.position[:, 0] > 0.3
+    new = state.changed(keep, [[0.3, 0.9, 0.02]], [0.01], 1000.0)
+    assert new.count == keep.sum() + 1 and new.chunk.shape == state.chunk.shape and not new.list_built
+    assert np.array_equal(np.sort(new.ids), np.arange(new.count))
+
+    def springs(s):
+        i = np.repeat(np.arange(s.count), np.diff(s.offsets))
+        j = s.neighbours[: s.n_pairs]
+        return {(tuple(s.position[a]), tuple(s.position[b])): tuple(v) for a, b, v in zip(i, j, s.shear)}
+
+    old, kept = springs(state), springs(new)
+    want = {k: v for k, v in old.items() if k[0][0] > 0.3 and k[1][0] > 0.3}
+    assert kept == want and any(any(v) for v in want.values())
+    system.step(new, 10)  # the list rebuilt from the renumbered one
+
+
 def test_feed_keeps_the_bed_height_within_a_diameter(settled):
     """Drained through the floor slot (about 100 spheres a second, a third of the bed) and fed whenever
     the bed height falls below its settled value, the height stays within one diameter (d = 20 mm) of it
@@ -140,6 +161,16 @@ def test_feed_keeps_the_bed_height_within_a_diameter(settled):
     assert c.discharged > 50 and abs(c.fed - c.discharged) < 20  # the feed made up what the slot drained
     assert np.all(np.abs(np.array(heights) - target) < 0.02), (target, min(heights), max(heights))
     assert flow.balance(state)["balance"] == 0
+
+
+def test_a_discharge_holding_the_settled_bed_is_refused_at_the_start(settled):
+    """The charge region reaches above the box (so `tuyere check` passes); the settled bed lies in it."""
+    from tuyere.errors import CaseError
+
+    case = _case("flow.discharge.lo=[0, 0, 0]", "flow.discharge.hi=[0.6, 0.5, 0.0443]")
+    flow = BedFlow(case, DEMSystem.from_case(case, 5e-5), settled)
+    with pytest.raises(CaseError, match="holds all 300 particles of the bed"):
+        flow.check_start(settled)
 
 
 @pytest.fixture(scope="module")
