@@ -12,6 +12,7 @@ from tuyere.cli import main
 from tuyere.io.snapshots import list_snapshots
 from tuyere.particles import DEMSystem, pack
 from tuyere.particles.flow import BedFlow
+from tuyere.particles.state import ParticleState
 
 SMALL = ["particles.count=300", "settle.max_time=1.5"]
 #: a floor slot of tiny (0.6 x 1.0 x 0.0443 m) the bed drains through, and an inlet box near the top
@@ -24,8 +25,9 @@ def _case(*extra):
     return load_case("tiny", SMALL + list(extra))
 
 
-def _gaps(state, new):
-    """Least gap, m, between each of the rows ``new`` and every other sphere (periodic z)."""
+def _gaps(state, new, same=None):
+    """Least gap, m, between each of the rows ``new`` and every other sphere (periodic z; with ``same``,
+    the body of each row, not those of its own clump)."""
     lz = 0.0443
     out = []
     for i in new:
@@ -33,6 +35,8 @@ def _gaps(state, new):
         d[:, 2] -= lz * np.round(d[:, 2] / lz)
         gap = np.sqrt(np.einsum("ij,ij->i", d, d)) - state.radius - state.radius[i]
         gap[i] = np.inf
+        if same is not None:
+            gap[same == same[i]] = np.inf
         out.append(gap.min())
     return np.array(out)
 
@@ -93,6 +97,37 @@ def test_feed_at_a_rate_feeds_its_mass_within_one_sphere_without_overlap():
     assert flow.counters.fed > 5 and flow.balance(state)["balance"] == 0
 
 
+def test_clumps_leave_and_come_whole(tmp_path):
+    """Dimers: the discharge takes each clump whose centre of mass is in the slot, all its sub-spheres;
+    the feed adds whole clumps at random orientations, clear of every other clump's spheres; the state
+    stays one that `load_state` takes (its bodies checked against the sub-spheres)."""
+    from tuyere.particles import load_state, save_state
+
+    case = load_case("tiny", ["particles.count=200", "particles.shape=\"dimer\"", "particles.diameter=0.016", *SLOT,
+                              *INLET, "flow.feed.rate=1.0"], force=True)
+    state = pack(case)
+    system = DEMSystem.from_case(case, case.dem.step)
+    flow = BedFlow(case, system, state, state.time)
+    for _ in range(8):
+        system.step(state, 400)
+        x = state.bodies.position.copy()
+        x[:, 2] %= 0.0443
+        crossed = case.flow.discharge.contains(x)
+        before, n = state.bodies.position[~crossed].copy(), state.n_bodies - crossed.sum()
+        state = flow.apply(state, state.time)
+        assert np.array_equal(state.bodies.position[:n], before)
+        new = np.flatnonzero(state.body >= n)
+        gaps = _gaps(state, new, same=state.body)
+        assert (gaps >= 0).all()
+    c = flow.counters
+    assert c.discharged > 0 and c.fed > 10 and flow.balance(state)["balance"] == 0
+    assert state.count == 2 * state.n_bodies
+    save_state(tmp_path / "s.h5", state)
+    back = load_state(tmp_path / "s.h5")
+    assert np.array_equal(back.bodies.start, state.bodies.start) and np.array_equal(back.bodies.row, state.bodies.row)
+    system.step(state, 20)  # the list rebuilt over the renumbered bodies
+
+
 def test_a_feed_event_is_the_same_whatever_came_before():
     """The draws of event k are seeded by (seed, k): two flows at the same event count and bed feed the same."""
     case = _case(*INLET, "flow.feed.rate=0.5")
@@ -124,7 +159,8 @@ def test_a_changed_state_keeps_its_chunks_and_the_kept_pairs_springs(settled):
     system = DEMSystem.from_case(case, case.dem.step)
     system.step(state, 10)  # a bed in contact: springs to keep
     keep = state.position[:, 0] > 0.3
-    new = state.changed(keep, [[0.3, 0.9, 0.02]], [0.01], 1000.0)
+    new = state.changed(keep, ParticleState.create([[0.3, 0.9, 0.02]], 0.01, 1000.0, n_walls=len(system.walls),
+                                                   chunks=state.chunk.shape[0] - 1))
     assert new.count == keep.sum() + 1 and new.chunk.shape == state.chunk.shape and not new.list_built
     assert np.array_equal(np.sort(new.ids), np.arange(new.count))
 
@@ -239,7 +275,8 @@ def test_resume_with_discharge_and_feed_is_bit_for_bit(blasts, monkeypatch):
     (INLET + ["flow.feed.rate=-1"], "flow.feed.rate"),
     (["flow.feed.lo=[0.1, 0.8, 0]", "flow.feed.hi=[0.115, 0.9, 0.0443]", "flow.feed.rate=1"], "cannot hold one particle"),
     (INLET, "give rate (kg/s) or bed_height (m)"),
-    (INLET + ["flow.feed.rate=1", "particles.shape=\"dimer\""], "spheres only"),
+    (["flow.feed.lo=[0.1, 0.8, 0]", "flow.feed.hi=[0.118, 0.9, 0.0443]", "flow.feed.rate=1", "particles.shape=\"dimer\"",
+      "particles.diameter=0.016"], "cannot hold one dimer clump"),
 ])
 def test_bad_flow_is_one_line_exit_2(extra, words, capsys):
     with pytest.raises(SystemExit) as exc:

@@ -535,16 +535,13 @@ class Case(_Section):
     @model_validator(mode="after")
     def _flow(self):
         """Regions inside the slot, a discharge that leaves some of the charge, an inlet box that holds one
-        particle; spheres only."""
+        sphere (of clumps, their bounding sphere: `tuyere.particles.shapes.check_particles`)."""
         f = self.flow
         if f is None:
             return self
         d = self.domain
         size = (d.length, d.height, d.thickness)
         inside = lambda x: all(-1e-12 <= a <= b + 1e-12 for a, b in zip(x, size))
-        if self.particles.shape != "sphere":
-            raise ValueError(f"flow: the discharge and the feed take spheres only; particles.shape = "
-                             f"{self.particles.shape!r} (clumps) is not supported")
         o = f.discharge
         if o is not None:
             if o.region == "box" and not (inside(o.lo) and inside(o.hi)):

@@ -38,6 +38,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from tuyere.errors import CaseError, SimulationError
 from tuyere.particles.state import ParticleState
@@ -86,19 +87,22 @@ class BedFlow:
     """
 
     def __init__(self, case, system, state: ParticleState, time: float = 0.0):
-        if state.bodies is not None:
-            raise CaseError("flow: the discharge and the feed take spheres only; a bed of clumps is not supported")
+        from tuyere.particles.shapes import case_template
+
         self.flow, self.particles = case.flow, case.particles
+        #: the clump template at a volume-equivalent diameter of 1 m, None for spheres
+        self.template = None if case.particles.shape == "sphere" else case_template(case)
         self.system = system
         self.z0, self.lz = system.lo[2], system.hi[2] - system.lo[2]
         self.length = case.domain.length
-        self.counters = FlowCounters(initial=state.count, initial_kg=float(state.mass.sum()), last_time=time)
+        self.counters = FlowCounters(initial=state.n_bodies, initial_kg=float(_particles(state)[1].sum()),
+                                     last_time=time)
 
     def check_start(self, state: ParticleState) -> None:
         """`CaseError` for a discharge whose region holds the whole bed ``state`` (it would remove it at
         the first event)."""
         if self.flow.discharge is not None and self._discharged(state).all():
-            raise CaseError(f"flow.discharge: the region holds all {state.count} particles of the bed: it would "
+            raise CaseError(f"flow.discharge: the region holds all {state.n_bodies} particles of the bed: it would "
                             "remove the whole bed at the start")
 
     def _in_box(self, position) -> np.ndarray:
@@ -134,98 +138,133 @@ class BedFlow:
         return coupling_step % self.flow.every == 0
 
     def _discharged(self, state) -> np.ndarray:
-        x = state.position.copy()
+        """(P,) bool: the particles (spheres, or clumps by their centre of mass) in the discharge's region."""
+        x = _particles(state)[0].copy()
         x[:, 2] = self.z0 + np.mod(x[:, 2] - self.z0, self.lz)
         return self.flow.discharge.contains(x)
 
     def apply(self, state: ParticleState, time: float) -> ParticleState:
         """One flow event at ``time`` (s): the state after it (``state`` itself when nothing changed)."""
         c = self.counters
-        keep = np.ones(state.count, bool)
+        gone = np.zeros(state.n_bodies, bool)
         if self.flow.discharge is not None:
-            keep = ~self._discharged(state)
-            c.discharged += int((~keep).sum())
-            c.discharged_kg += float(state.mass[~keep].sum())
-        position, radius = self._feed(state, keep, time)
+            gone = self._discharged(state)
+            c.discharged += int(gone.sum())
+            c.discharged_kg += float(_particles(state)[1][gone].sum())
+        keep = ~gone if state.bodies is None else ~gone[state.body]
+        added = self._feed(state, keep, time)
         c.events += 1
         c.last_time = time
-        if keep.all() and not len(radius):
+        if not gone.any() and not added.count:
             return state
-        if not keep.any() and not len(radius):
+        if gone.all() and not added.count:
             raise SimulationError(f"flow.discharge: removed every particle at t = {time:.6g} s")
-        new = state.changed(keep, position, radius, self.particles.density)
-        fed = new.mass[keep.sum():]
+        fed = _particles(added)[1]
         c.fed += len(fed)
         c.fed_kg += float(fed.sum())
         if self.flow.feed is not None and self.flow.feed.rate is not None:
             c.due_kg -= float(fed.sum())
-        return new
+        return state.changed(keep, added)
 
-    def _feed(self, state, keep, time) -> tuple[np.ndarray, np.ndarray]:
-        """Centres (K, 3) m and radii (K,) m of the spheres this event feeds."""
-        f, c = self.flow.feed, self.counters
-        none = np.zeros((0, 3)), np.zeros(0)
+    def _feed(self, state, keep, time) -> ParticleState:
+        """The particles this event feeds, a fresh state (of no particle when it feeds none)."""
+        f, c, p = self.flow.feed, self.counters, self.particles
+        t = self.template
         if f is None:
-            return none
+            return self._added([], state)
         lo, hi = np.array(f.lo), np.array(f.hi)
         pos, rad = state.position[keep], state.radius[keep]
         if f.rate is not None:
             c.due_kg += f.rate * (time - c.last_time)
             mass = c.due_kg
         else:
-            vel, mass = state.velocity[keep], state.mass[keep]
+            vel = state.velocity[keep]
             h = self._height(pos, vel)
             if h >= f.bed_height or h <= 0 or self._in_box(pos).any():
-                return none
-            mass = float(mass[self.bed(pos, vel)].sum()) * (f.bed_height - h) / h
-        rng = np.random.default_rng([self.particles.seed, FEED_STREAM, c.events])
-        p = self.particles
-        rho = p.density
-        r_max = p.radius_max
-        near = np.all((pos[:, :2] >= lo[:2] - 2 * r_max) & (pos[:, :2] <= hi[:2] + 2 * r_max), axis=1)
+                return self._added([], state)
+            mass = float(state.solid_volume()[keep][self.bed(pos, vel)].sum()) * p.density * (f.bed_height - h) / h
+        rng = np.random.default_rng([p.seed, FEED_STREAM, c.events])
+        reach = 2 * p.radius_max if t is None else 2 * t.bounding_radius * 2 * p.radius_max
+        near = np.all((pos[:, :2] >= lo[:2] - reach) & (pos[:, :2] <= hi[:2] + reach), axis=1)
         pool_x, pool_r = list(pos[near]), list(rad[near])
-        out_x, out_r, total = [], [], 0.0
+        out, total = [], 0.0
         while True:
-            r = rng.uniform(p.radius_min, p.radius_max) if p.radius_min < p.radius_max else p.radius_max
-            m = 4.0 / 3.0 * math.pi * r**3 * rho
+            d = rng.uniform(2 * p.radius_min, 2 * p.radius_max) if p.radius_min < p.radius_max else 2 * p.radius_max
+            m = p.density * (math.pi / 6 * d**3 if t is None else float(t.sub_volumes.sum()) * d**3)
             if total + m > mass:
                 break
-            x = self._place(rng, lo + r, hi - r, r, np.array(pool_x).reshape(-1, 3), np.array(pool_r))
-            if x is None:
+            placed = self._place(rng, lo, hi, d, np.array(pool_x).reshape(-1, 3), np.array(pool_r))
+            if placed is None:
                 c.full += 1
                 break
-            pool_x.append(x)
-            pool_r.append(r)
-            out_x.append(x)
-            out_r.append(r)
+            pool_x += list(placed[0])
+            pool_r += list(placed[1])
+            out.append((d, *placed))
             total += m
-        return np.array(out_x).reshape(-1, 3), np.array(out_r)
+        return self._added(out, state)
 
-    def _place(self, rng, lo, hi, r, pool_x, pool_r):
-        """A centre in lo..hi clear of the spheres ``pool_x``, ``pool_r`` and the walls, or None."""
+    def _added(self, out, state) -> ParticleState:
+        """A fresh state of the particles ``out`` (diameter, sphere centres, radii, and for a clump its centre
+        of mass and orientation, as `_place` gives them), of ``state``'s kind, walls and chunk count."""
+        t, rho = self.template, self.particles.density
+        kw = dict(n_walls=state.wall_shear.shape[1], capacity=0, chunks=state.chunk.shape[0] - 1)
+        if t is None:
+            return ParticleState.create(np.array([o[1][0] for o in out]).reshape(-1, 3), [o[2][0] for o in out],
+                                        rho, **kw)
+        d = np.array([o[0] for o in out])
+        return ParticleState.create_clumps(
+            np.array([o[3][0] for o in out]).reshape(-1, 3), np.array([o[3][1] for o in out]).reshape(-1, 4),
+            offset=(t.centres[None] * d[:, None, None]).reshape(-1, 3), radius=(t.radii[None] * d[:, None]).ravel(),
+            share=(t.sub_volumes[None] * d[:, None] ** 3).ravel(), start=np.arange(len(d) + 1) * t.count,
+            inertia=(t.principal_inertia[None] * d[:, None] ** 5).reshape(-1, 3), density=rho, **kw)
+
+    def _place(self, rng, lo, hi, d, pool_x, pool_r):
+        """A particle of volume-equivalent diameter ``d`` in the box lo..hi clear of the spheres ``pool_x``,
+        ``pool_r`` and the walls: its spheres' centres (S, 3) and radii (S,), and for a clump its centre
+        of mass and orientation (w, x, y, z); or None."""
+        t = self.template
+        bound = d / 2 if t is None else t.bounding_radius * d
         for _ in range(ATTEMPTS):
-            x = lo + rng.random(3) * (hi - lo)
-            d = pool_x - x
-            d[:, 2] -= self.lz * np.round(d[:, 2] / self.lz)
-            if np.any(np.einsum("ij,ij->i", d, d) < (pool_r + r) ** 2):
-                continue
-            if all(_wall_gap(w, x) >= r for w in self.system.walls):
-                return x
+            x = lo + bound + rng.random(3) * (hi - lo - 2 * bound)
+            if t is None:
+                c, r, body = x[None], np.array([d / 2]), None
+            else:
+                q = rng.normal(size=4)
+                q /= np.linalg.norm(q)
+                rot = Rotation.from_quat(q[[1, 2, 3, 0]]).as_matrix()  # scipy: scalar last
+                c, r, body = x + t.centres @ rot.T * d, t.radii * d, (x, q)
+            if all(self._clear(ck, rk, pool_x, pool_r) for ck, rk in zip(c, r)):
+                return c, r, body
         return None
+
+    def _clear(self, x, r, pool_x, pool_r) -> bool:
+        """Whether a sphere at ``x`` of radius ``r`` overlaps none of ``pool_x``, ``pool_r`` and no wall."""
+        dx = pool_x - x
+        dx[:, 2] -= self.lz * np.round(dx[:, 2] / self.lz)
+        if np.any(np.einsum("ij,ij->i", dx, dx) < (pool_r + r) ** 2):
+            return False
+        return all(_wall_gap(w, x) >= r for w in self.system.walls)
 
     def balance(self, state: ParticleState) -> dict:
         """The accounting of ``summary.json``'s ``flow``: counts and kg discharged and fed, the bed's now,
         and the balance initial + fed - discharged - current (count: 0 exactly; kg: 0 to round-off,
         `SimulationError` beyond 1e-9 of the mass that went through)."""
         c = self.counters
-        now_kg = float(state.mass.sum())
-        count = c.initial + c.fed - c.discharged - state.count
+        now_kg = float(_particles(state)[1].sum())
+        count = c.initial + c.fed - c.discharged - state.n_bodies
         kg = c.initial_kg + c.fed_kg - c.discharged_kg - now_kg
         if count != 0 or abs(kg) > 1e-9 * (c.initial_kg + c.fed_kg):
             raise SimulationError(f"flow: the mass balance does not close: initial {c.initial} ({c.initial_kg:.9g} kg) "
                                   f"+ fed {c.fed} ({c.fed_kg:.9g} kg) - discharged {c.discharged} "
-                                  f"({c.discharged_kg:.9g} kg) != current {state.count} ({now_kg:.9g} kg)")
-        return {**c.to_dict(), "current": state.count, "current_kg": now_kg, "balance": count, "balance_kg": kg}
+                                  f"({c.discharged_kg:.9g} kg) != current {state.n_bodies} ({now_kg:.9g} kg)")
+        return {**c.to_dict(), "current": state.n_bodies, "current_kg": now_kg, "balance": count, "balance_kg": kg}
+
+
+def _particles(state: ParticleState) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (P, 3) m and masses (P,) kg of the particles: the spheres, or the clumps (centres of mass)."""
+    if state.bodies is None:
+        return state.position, state.mass
+    return state.bodies.position, state.bodies.mass
 
 
 def _wall_gap(wall, x) -> float:

@@ -412,8 +412,9 @@ def sub_sphere_radius_max(case) -> float:
 
 def check_particles(case, *, force: bool = False) -> list[str]:
     """Checks of a case's clumps that need their template (`tuyere.case.check_case` has the rest): they fit
-    the slot (`DEMSystem.from_case`), and the DEM steps are within the Rayleigh step of the smallest
-    sub-sphere. Returns warnings; raises `CaseError` (the step only unless ``force``)."""
+    the slot (`DEMSystem.from_case`) and the inlet box of ``flow.feed``, and the DEM steps are within the
+    Rayleigh step of the smallest sub-sphere. Returns warnings; raises `CaseError` (the step only unless
+    ``force``)."""
     from tuyere.case import MAX_RAYLEIGH_FRACTION, rayleigh_time_step
     from tuyere.particles.system import DEMSystem
 
@@ -421,6 +422,12 @@ def check_particles(case, *, force: bool = False) -> list[str]:
     DEMSystem.from_case(case, case.dem.step)
     if p.shape == "sphere":
         return []
+    feed = case.flow.feed if case.flow is not None else None
+    span = 2 * case_template(case).bounding_radius * 2 * p.radius_max
+    if feed is not None and min(b - a for a, b in zip(feed.lo, feed.hi)) < span:
+        raise CaseError(f"flow.feed: the box {list(feed.lo)}..{list(feed.hi)} m cannot hold one {p.shape} clump "
+                        f"(its bounding sphere {span:g} m across at particles.diameter_max; each side at least "
+                        "that expected)")
     warnings = []
     r_min = float(np.min(case_template(case).radii)) * 2 * p.radius_min
     dt_r = rayleigh_time_step(r_min, p.density, p.shear_modulus, p.poisson_ratio)

@@ -289,43 +289,60 @@ class ParticleState:
         out.chunk, out.span, out.list_built = np.zeros(chunks + 1, np.int64), np.zeros(chunks, np.int64), False
         return out
 
-    def changed(self, keep: np.ndarray, position, radius, density: float) -> ParticleState:
-        """A state of the spheres of rows ``keep`` (N,) bool, in their order, and new spheres at rest at
-        ``position`` (K, 3) m of ``radius`` (K,) m and ``density`` kg/m^3 after them, the particles the
-        discharge leaves and the feed adds (`tuyere.particles.flow`).
+    def changed(self, keep: np.ndarray, added: ParticleState) -> ParticleState:
+        """A state of the rows ``keep`` (N,) bool, in their order, and the rows of ``added`` (a fresh state
+        of the same kind, spheres or clumps, `create`/`create_clumps`) after them: the particles the
+        discharge leaves and the feed adds (`tuyere.particles.flow`). Of clumps, ``keep`` takes or leaves
+        each body whole.
 
         The kept rows keep everything: velocities, forces, wall springs, and the springs of the pairs of
-        two kept rows (the list's rows renumbered, its capacity kept); the new rows have no contact
-        history. The ids are renumbered 0..N'-1 in the kept rows' id order, the new ones after them. The
-        state keeps its C force chunks (part of its run's arithmetic) and its list is rebuilt, and the
-        forces computed, at the next step (`DEMSystem.prepare`). Spheres only.
+        two kept rows (the list's rows renumbered, its capacity kept); the added rows have no contact
+        history. The ids (and the bodies) are renumbered 0.. in their order, the kept first. The state
+        keeps its C force chunks (part of its run's arithmetic) and its list is rebuilt, and the forces
+        computed, at the next step (`DEMSystem.prepare`).
         """
-        if self.bodies is not None:
-            raise ValueError("ParticleState.changed: spheres only (a clump is removed or added whole)")
         keep = np.asarray(keep, bool)
-        add = type(self).create(position, radius, density, n_walls=self.wall_shear.shape[1], capacity=0,
-                                chunks=self.chunk.shape[0] - 1)
         n, m, kept = self.count, self.n_pairs, int(keep.sum())
         row = np.cumsum(keep) - 1  # the new row of each kept row
         i = np.repeat(np.arange(n), np.diff(self.offsets))
         j = self.neighbours[:m].astype(np.int64)
         pair = keep[i] & keep[j]  # the rows stay in order: j > i still
-        offsets = np.zeros(kept + add.count + 1, np.int64)
+        offsets = np.zeros(kept + added.count + 1, np.int64)
         offsets[1:kept + 1] = np.cumsum(np.bincount(row[i[pair]], minlength=kept))
         offsets[kept + 1:] = offsets[kept]
         neighbours, shear = np.zeros_like(self.neighbours), np.zeros_like(self.shear)
         neighbours[:pair.sum()] = row[j[pair]]
         shear[:pair.sum()] = self.shear[:m][pair]
-        ids = np.empty(kept, np.int64)
-        ids[np.argsort(self.ids[keep], kind="stable")] = np.arange(kept)
-        join = lambda name: np.concatenate([getattr(self, name)[keep], getattr(add, name)])
-        return ParticleState(
+        by_id = np.empty(n, bool)
+        by_id[self.ids] = keep
+        ids = (np.cumsum(by_id) - 1)[self.ids[keep]]
+        join = lambda name: np.concatenate([getattr(self, name)[keep], getattr(added, name)])
+        out = ParticleState(
             position=join("position"), velocity=join("velocity"), angular_velocity=join("angular_velocity"),
             radius=join("radius"), mass=join("mass"), inertia=join("inertia"), force=join("force"),
-            torque=join("torque"), ids=np.concatenate([ids, add.ids + kept]), wall_shear=join("wall_shear"),
+            torque=join("torque"), ids=np.concatenate([ids, added.ids + kept]), wall_shear=join("wall_shear"),
             offsets=offsets, neighbours=neighbours, shear=shear, reference_position=join("reference_position"),
             wall_flags=join("wall_flags"), chunk=np.zeros_like(self.chunk), span=np.zeros_like(self.span),
             time=self.time, step=self.step, builds=self.builds, list_built=False)
+        if self.bodies is None:
+            return out
+        b, new = self.bodies, added.bodies
+        whole = np.zeros(b.count, bool)
+        whole[self.body[keep]] = True
+        if np.any(whole[self.body[~keep]]):
+            raise ValueError("ParticleState.changed: keep takes or leaves each clump whole")
+        out.body = np.concatenate([(np.cumsum(whole) - 1)[self.body[keep]], added.body + int(whole.sum())])
+        cat = lambda name: np.concatenate([getattr(b, name)[whole], getattr(new, name)])
+        sizes = np.concatenate([np.diff(b.start)[whole], np.diff(new.start)])
+        row = np.empty(out.count, np.int64)
+        row[out.ids] = np.arange(out.count)
+        out.bodies = RigidBodies(
+            **{name: cat(name) for name in ("position", "velocity", "orientation", "angular_momentum",
+                                            "angular_velocity", "mass", "inertia", "volume", "force", "torque")},
+            start=np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+            offset=np.concatenate([b.offset[by_id], new.offset]), share=np.concatenate([b.share[by_id], new.share]),
+            row=row)
+        return out
 
     def grow_list(self, needed: int) -> None:
         """Reallocate the neighbour list for at least ``needed`` pairs (x1.3),
