@@ -3,12 +3,14 @@
 At each flow event (every ``flow.every`` coupling steps of the blast, between two kernel runs):
 
 1. the discharge removes every sphere whose centre lies in its region (`tuyere.case.Discharge.contains`;
-   z taken in the periodic slot);
+   z taken in the periodic slot), or every clump whose centre of mass does, whole;
 2. the feed adds spheres at rest in its box, drawn from the case's size distribution (uniform radius in
    [d_min/2, d_max/2], or d/2) of the case's material, each placed by random sequential addition: a
    centre uniform in the box shrunk by its radius, taken when it overlaps no sphere (the periodic z
    minimum image), no wall and no sphere placed before it, else drawn again, up to `ATTEMPTS` times (the
-   box is then full: the event feeds no more). What is fed:
+   box is then full: the event feeds no more). A clump's volume-equivalent diameter is drawn as a sphere's,
+   its orientation uniformly (a normalised 4D Gaussian), its centre of mass in the box shrunk by its
+   bounding radius, and it is taken when none of its sub-spheres overlaps. What is fed:
 
    - ``rate`` R kg/s: the mass due accumulates, D += R (t - t_last), and spheres are fed while the next
      drawn one fits in it, D -= m; so after any event the fed mass is R t less at most one sphere's
@@ -72,7 +74,7 @@ class FlowCounters:
 
 
 class BedFlow:
-    """The discharge and feed of a case (``case.flow``) on the spheres that ``system`` steps.
+    """The discharge and feed of a case (``case.flow``) on the particles (spheres or clumps) ``system`` steps.
 
     Parameters
     ----------
