@@ -9,6 +9,10 @@ outlives a step, `GasSolver.solver_state`), then ``checkpoint/checkpoint.json``
 naming G and the SHA-256 of each file (written last, atomically), so that a
 kill at any moment leaves a consistent set and a damaged file is refused on
 resume. A resumed run is the run that was not stopped, bit for bit.
+
+With the case's ``[flow]``, a flow event (`tuyere.particles.flow`: the discharge, then the feed) follows
+every ``flow.every``-th coupling step; the checkpoint carries its counters (``checkpoint.json``'s ``flow``)
+and the summary its accounting.
 """
 
 from __future__ import annotations
@@ -155,7 +159,7 @@ class BlastRun:
         i = self.meta["frame"]
         if self.flow is not None:  # [t s, N, kg fed, kg discharged] at each frame
             c = self.flow.counters
-            self.meta.setdefault("flow_frames", []).append([gas.time, particles.count, c.fed_kg, c.discharged_kg])
+            self.meta.setdefault("flow_frames", []).append([gas.time, particles.n_bodies, c.fed_kg, c.discharged_kg])
         write_particle_snapshot(snapshot_path(self.run_dir, i, "p"), time=gas.time, step=particles.step,
                                 position=particles.position, velocity=particles.velocity, radius=particles.radius,
                                 body=particles.body, bodies=particles.bodies)

@@ -106,6 +106,8 @@ def case_key(case: Case, *, hysteresis: bool = False) -> str:
     if not hysteresis:
         data["morphology"].pop("plateau_window", None)
     data.pop("description", None)
+    if data.get("flow") is None:  # a case without [flow] keeps the key it had before the section existed
+        data.pop("flow", None)
     return rundir.case_hash(data)
 
 
