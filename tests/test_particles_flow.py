@@ -125,7 +125,9 @@ def test_clumps_leave_and_come_whole(tmp_path):
     save_state(tmp_path / "s.h5", state)
     back = load_state(tmp_path / "s.h5")
     assert np.array_equal(back.bodies.start, state.bodies.start) and np.array_equal(back.bodies.row, state.bodies.row)
-    system.step(state, 20)  # the list rebuilt over the renumbered bodies
+    system.step(state, 20)  # the list rebuilt over the renumbered bodies; and the saved state goes on the same
+    system.step(back, 20)
+    assert np.array_equal(back.bodies.position, state.bodies.position)
 
 
 def test_a_feed_event_is_the_same_whatever_came_before():
