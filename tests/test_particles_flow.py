@@ -277,6 +277,7 @@ def test_resume_with_discharge_and_feed_is_bit_for_bit(blasts, monkeypatch):
     (INLET + ["flow.feed.rate=-1"], "flow.feed.rate"),
     (["flow.feed.lo=[0.1, 0.8, 0]", "flow.feed.hi=[0.115, 0.9, 0.0443]", "flow.feed.rate=1"], "cannot hold one particle"),
     (INLET, "give rate (kg/s) or bed_height (m)"),
+    (["flow.every=2"], "give flow.discharge, flow.feed or both"),
     (["flow.feed.lo=[0.1, 0.8, 0]", "flow.feed.hi=[0.118, 0.9, 0.0443]", "flow.feed.rate=1", "particles.shape=\"dimer\"",
       "particles.diameter=0.016"], "cannot hold one dimer clump"),
 ])

@@ -411,6 +411,12 @@ class Flow(_Section):
     discharge: Discharge | None = None
     feed: Feed | None = None
 
+    @model_validator(mode="after")
+    def _something(self):
+        if self.discharge is None and self.feed is None:
+            raise ValueError("give flow.discharge, flow.feed or both (a [flow] with neither does nothing)")
+        return self
+
 
 class Case(_Section):
     """A whole case: every section of the paper's setup."""
