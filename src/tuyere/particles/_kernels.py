@@ -66,6 +66,8 @@ class Status(IntEnum):
     OVERFLOW = 1
     #: a position became NaN or inf
     NOT_FINITE = 2
+    #: the near-triangle list of the mesh walls needs more capacity (the count comes with it)
+    MESH_OVERFLOW = 3
 
 
 class WallKind(IntEnum):
@@ -105,6 +107,11 @@ class NeighbourList(NamedTuple):
     wall_flags: np.ndarray  # (N,) int64, bit w: wall w within skin at the build
     chunk: np.ndarray       # (C + 1,) int64, row ranges of the force chunks
     span: np.ndarray        # (C,) int64, end of the rows chunk c writes to
+    mesh_offsets: np.ndarray  # (N + 1,) int64, CSR rows of the near triangles (without meshes: (1,))
+    mesh_entries: np.ndarray  # (capacity,) int64, 3 t + g + 1: triangle t, its z image g in (-1, 0, 1)
+    mesh_shear: np.ndarray    # (capacity, 3) m, the spring of each (particle, triangle) contact
+    mesh_feature: np.ndarray  # (capacity, 3) int64, scratch: the feature touched (`_mesh_contacts`)
+    mesh_built: np.ndarray    # (1,) s, the time of the last build (the moving meshes' drift)
 
 
 class Workspace(NamedTuple):
@@ -159,6 +166,27 @@ class Walls(NamedTuple):
     reach: float                  # m, as `ContactLaw.reach` for the largest sphere on a wall
 
 
+class Mesh(NamedTuple):
+    """Triangle-mesh walls (`tuyere.particles.mesh`): all meshes' triangles, their materials and motion,
+    and a cell grid over the triangles in their rest frame (a mesh sits at its vertices + u t)."""
+
+    vertices: np.ndarray          # (V, 3) m, at t = 0
+    triangles: np.ndarray         # (T, 3) int64, vertex indices, counter-clockwise seen from the normal's side
+    normal: np.ndarray            # (T, 3) unit normals
+    owner: np.ndarray             # (T,) int64, the mesh of each triangle
+    friction: np.ndarray          # (M,) mu_s
+    rolling_friction: np.ndarray  # (M,) mu_r
+    velocity: np.ndarray          # (M, 3) m/s, u
+    speed: float                  # max |u|, m/s (the rebuild's drift of the meshes)
+    origin: np.ndarray            # (3,) m, the triangle grid's lower corner
+    spacing: np.ndarray           # (3,) m
+    shape: np.ndarray             # (3,) int64
+    cell_start: np.ndarray        # (cells + 1,) int64, CSR rows of cell_triangles
+    cell_triangles: np.ndarray    # (K,) int64, the triangles whose bounding box meets each cell
+    first_cell: np.ndarray        # (T, 3) int64, the lowest cell of each triangle's bounding box
+    clock: np.ndarray             # (1,) s, the time t the forces are taken at (set by `run` and the system)
+
+
 class Grid(NamedTuple):
     """The cell grid of the neighbour search; z periodic."""
 
@@ -177,6 +205,7 @@ class System(NamedTuple):
     grid: Grid
     gravity: np.ndarray  # (3,) m/s^2
     dt: float            # s
+    mesh: Mesh
 
 
 class Reduced(NamedTuple):
@@ -671,13 +700,15 @@ def _near_walls(p, wall_flags, walls, grid, bounds):
 
 
 @njit(**_OPT)
-def rebuild(p, nl, walls, grid):
+def rebuild(p, nl, walls, grid, mesh):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
-    R_i + R_j + skin, carry the springs over, flag walls within skin.
+    R_i + R_j + skin, carry the springs over, flag walls within skin, list
+    the mesh triangles within skin (`_near_mesh`; with no mesh, nothing).
 
     Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
-    capacity is too small; in that case only the z wrap has touched the state.
+    capacity is too small, (Status.MESH_OVERFLOW, needed) when the near-triangle
+    list's is; in that case only the z wrap has touched the state.
     """
     pos, rad = p.position, p.radius
     offsets, nbr, shear = nl.offsets, nl.neighbours, nl.shear
@@ -740,6 +771,14 @@ def rebuild(p, nl, walls, grid):
         total += used[r]
     if total > nbr.shape[0]:
         return Status.OVERFLOW, total
+    meshes = mesh.triangles.shape[0] > 0
+    if meshes:
+        near = 0
+        for a in range(n):
+            near += _mesh_row(ps[a, 0], ps[a, 1], ps[a, 2], rs[a] + grid.skin, mesh, lz, nl.mesh_entries, np.int64(0),
+                              np.int64(0))
+        if near > nl.mesh_entries.shape[0]:
+            return Status.MESH_OVERFLOW, near
     _permute(p, order)
     # the new list, with the old springs
     m_old = offsets[n]
@@ -763,6 +802,8 @@ def rebuild(p, nl, walls, grid):
     else:
         _transfer_range(order, offsets, nbr, shear, old_off, old_nbr, old_shear, np.int64(0), n)
         _near_walls_range(p, nl.wall_flags, walls, grid, np.int64(0), n)  # (not literal 0s: one signature)
+    if meshes:
+        _near_mesh(p, nl, mesh, grid, order)
     # chunks of rows with about equal pair counts, and the index span each touches
     chunk, span = nl.chunk, nl.span
     nc = chunk.shape[0] - 1
@@ -884,6 +925,262 @@ def _on_wall(p, i, w, walls, lz, dt, dt_inc):
     return dn, f, t, s
 
 
+# ----------------------------------------------------------------- mesh walls (`tuyere.particles.mesh`)
+
+#: `closest_on_triangle`'s regions: the face, the edges ab, bc, ca, the vertices a, b, c
+FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5, 6
+#: `NeighbourList.mesh_feature`'s kinds of contact
+_APART, _FACE, _EDGE, _VERTEX = -1, 0, 1, 2
+
+
+@njit(inline="always", **_OPT)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(**_OPT)
+def closest_on_triangle(p, a, b, c):
+    """The point of triangle abc closest to p (3-tuples), and its region (`FACE`, `EDGE_AB`, ...).
+
+    Ericson, Real-Time Collision Detection (2005) 5.1.5: p's Voronoi region from the dot products
+    d1..d6 of ab, ac with ap, bp, cp, and the barycentric (u, v, w) of its projection; a point on the
+    boundary of two regions goes to the edge or the vertex.
+    """
+    ab = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+    ac = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
+    ap = (p[0] - a[0], p[1] - a[1], p[2] - a[2])
+    d1, d2 = _dot(ab, ap), _dot(ac, ap)
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a, VERTEX_A
+    bp = (p[0] - b[0], p[1] - b[1], p[2] - b[2])
+    d3, d4 = _dot(ab, bp), _dot(ac, bp)
+    if d3 >= 0.0 and d4 <= d3:
+        return b, VERTEX_B
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        return (a[0] + v * ab[0], a[1] + v * ab[1], a[2] + v * ab[2]), EDGE_AB
+    cp = (p[0] - c[0], p[1] - c[1], p[2] - c[2])
+    d5, d6 = _dot(ab, cp), _dot(ac, cp)
+    if d6 >= 0.0 and d5 <= d6:
+        return c, VERTEX_C
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        w = d2 / (d2 - d6)
+        return (a[0] + w * ac[0], a[1] + w * ac[1], a[2] + w * ac[2]), EDGE_CA
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return (b[0] + w * (c[0] - b[0]), b[1] + w * (c[1] - b[1]), b[2] + w * (c[2] - b[2])), EDGE_BC
+    denom = 1.0 / (va + vb + vc)
+    v, w = vb * denom, vc * denom
+    return (a[0] + v * ab[0] + w * ac[0], a[1] + v * ab[1] + w * ac[1], a[2] + v * ab[2] + w * ac[2]), FACE
+
+
+@njit(**_OPT)
+def _triangle_gap(mesh, t, x):
+    """Triangle t (at rest) and the point x (3-tuple, the particle in the mesh's rest frame):
+    (distance, unit normal from the triangle to x, feature kind, f1, f2), the feature the face t
+    (`_FACE`, t), an edge (`_EDGE`, its vertices in increasing order) or a vertex (`_VERTEX`, v).
+    Two-sided: on the face d = |(x - a) . n_t|, n = +-n_t (as a plane wall); on an edge or a vertex
+    d = |x - q|, n = (x - q) / d, q the closest point."""
+    tri, v = mesh.triangles, mesh.vertices
+    ia, ib, ic = tri[t, 0], tri[t, 1], tri[t, 2]
+    a = _row(v, ia)
+    q, region = closest_on_triangle(x, a, _row(v, ib), _row(v, ic))
+    nt = _row(mesh.normal, t)
+    if region == FACE:
+        s = (x[0] - a[0]) * nt[0] + (x[1] - a[1]) * nt[1] + (x[2] - a[2]) * nt[2]
+        if s >= 0.0:
+            return s, nt, _FACE, t, 0
+        return -s, (-nt[0], -nt[1], -nt[2]), _FACE, t, 0
+    dx, dy, dz = x[0] - q[0], x[1] - q[1], x[2] - q[2]
+    d = math.sqrt(dx * dx + dy * dy + dz * dz)
+    n = (dx / d, dy / d, dz / d) if d > 0.0 else nt
+    if region >= VERTEX_A:
+        return d, n, _VERTEX, tri[t, region - VERTEX_A], 0
+    e0, e1 = tri[t, region - EDGE_AB], tri[t, region % 3]
+    return d, n, _EDGE, min(e0, e1), max(e0, e1)
+
+
+@njit(inline="always", **_OPT)
+def _in_mesh_frame(mesh, t, code, x, y, z, lz):
+    """Particle centre (x, y, z) in the rest frame of triangle t's mesh, in z image g = code % 3 - 1:
+    x - u t_clock - g lz e_z."""
+    m = mesh.owner[t]
+    u, time = mesh.velocity, mesh.clock[0]
+    return x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - (code % 3 - 1) * lz
+
+
+@njit(**_OPT)
+def _owns(mesh, t, v):
+    tri = mesh.triangles
+    return tri[t, 0] == v or tri[t, 1] == v or tri[t, 2] == v
+
+
+@njit(**_OPT)
+def _shadowed(mesh, entries, feature, k, lo, hi):
+    """Contact k of a particle's row lo:hi repeats one counted elsewhere: an edge contact where the
+    sphere touches the face of a triangle owning the edge, or the same edge from the other triangle
+    (the first in the row counts); a vertex contact where it touches a face or an edge owning the
+    vertex, or the same vertex from another triangle. The same z image only."""
+    kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] % 3
+    if kind == _FACE:
+        return False
+    for k2 in range(lo, hi):
+        kind2 = feature[k2, 0]
+        if k2 == k or kind2 == _APART or entries[k2] % 3 != g:
+            continue
+        if kind2 == _FACE:
+            t2 = feature[k2, 1]
+            if _owns(mesh, t2, f1) and (kind == _VERTEX or _owns(mesh, t2, f2)):
+                return True
+        elif kind2 == _EDGE:
+            if kind == _EDGE and k2 < k and feature[k2, 1] == f1 and feature[k2, 2] == f2:
+                return True
+            if kind == _VERTEX and (feature[k2, 1] == f1 or feature[k2, 2] == f1):
+                return True
+        elif kind == _VERTEX and k2 < k and feature[k2, 1] == f1:
+            return True
+    return False
+
+
+@njit(**_OPT)
+def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
+    """Sphere i on the mesh walls, through `contact` as `_on_wall` (R = m = I = inf, the wall's
+    moduli, the mesh's mu_s and mu_r), with v_i - u the relative velocity of a mesh moving at u.
+
+    Each near triangle's closest feature (`_triangle_gap`), then the contacts that `_shadowed`
+    does not drop. only = -1: all meshes, the springs advanced (the step); only = m: mesh m's
+    contacts, the springs left as they stand. Returns the force and torque on i (3-tuples).
+    """
+    entries, feature, shear = nl.mesh_entries, nl.mesh_feature, nl.mesh_shear
+    pos, vel, omg = p.position, p.velocity, p.angular_velocity
+    lo, hi = nl.mesh_offsets[i], nl.mesh_offsets[i + 1]
+    R = p.radius[i]
+    reach = walls.reach
+    for k in range(lo, hi):
+        t = entries[k] // 3
+        x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
+        d, _, kind, f1, f2 = _triangle_gap(mesh, t, x)
+        if R - d <= -reach:
+            feature[k, 0] = _APART
+        else:
+            feature[k, 0], feature[k, 1], feature[k, 2] = kind, f1, f2
+    fx = fy = fz = tx = ty = tz = 0.0
+    for k in range(lo, hi):
+        t = entries[k] // 3
+        m = mesh.owner[t]
+        if only >= 0 and m != only:
+            continue
+        if feature[k, 0] == _APART or _shadowed(mesh, entries, feature, k, lo, hi):
+            if only < 0:
+                shear[k, 0] = 0.0
+                shear[k, 1] = 0.0
+                shear[k, 2] = 0.0
+            continue
+        x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
+        d, n, _, _, _ = _triangle_gap(mesh, t, x)
+        dn = R - d
+        li = R - 0.5 * dn
+        inertia = p.inertia[i]
+        red = Reduced(R, R, math.inf, p.mass[i], -dt * li / inertia, inertia / (dt * R), 0.0, 0.0, 0.0, 0.0)
+        wi = _row(omg, i)
+        u = mesh.velocity
+        law = ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, mesh.friction[m],
+                         mesh.rolling_friction[m], 0.0, walls.cohesion, walls.adhesion, reach)
+        f, cr, rr, _, s = contact(dn, n, (vel[i, 0] - u[m, 0], vel[i, 1] - u[m, 1], vel[i, 2] - u[m, 2]),
+                                  (li * wi[0], li * wi[1], li * wi[2]), wi, (0.0, 0.0, 0.0), _row(shear, k), red,
+                                  law, dt_inc)
+        if only < 0:
+            shear[k, 0], shear[k, 1], shear[k, 2] = s
+        fx += f[0]
+        fy += f[1]
+        fz += f[2]
+        tx += -li * cr[0] - R * rr[0]
+        ty += -li * cr[1] - R * rr[1]
+        tz += -li * cr[2] - R * rr[2]
+    return (fx, fy, fz), (tx, ty, tz)
+
+
+@njit(**_OPT)
+def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
+    """The triangles within r of the sphere centre (x, y, z), in each z image, from the triangle grid:
+    3 t + g + 1 to out[k0:] while below ``limit`` (the rest only counted). A triangle listed in several
+    cells counts in the lowest cell its bounding box and the query box share. Returns the count."""
+    orig, h, shape, first = mesh.origin, mesh.spacing, mesh.shape, mesh.first_cell
+    cstart, ctri, time, u = mesh.cell_start, mesh.cell_triangles, mesh.clock[0], mesh.velocity
+    count = 0
+    for m in range(u.shape[0]):
+        for g in range(-1, 2):
+            q = (x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz)
+            lo = np.empty(3, np.int64)
+            hi = np.empty(3, np.int64)
+            outside = False
+            for k in range(3):
+                lo[k] = int(math.floor((q[k] - r - orig[k]) / h[k]))
+                hi[k] = int(math.floor((q[k] + r - orig[k]) / h[k]))
+                if hi[k] < 0 or lo[k] >= shape[k]:
+                    outside = True
+                lo[k] = max(lo[k], 0)
+                hi[k] = min(hi[k], shape[k] - 1)
+            if outside:
+                continue
+            for cx in range(lo[0], hi[0] + 1):
+                for cy in range(lo[1], hi[1] + 1):
+                    for cz in range(lo[2], hi[2] + 1):
+                        c = (cx * shape[1] + cy) * shape[2] + cz
+                        for j in range(cstart[c], cstart[c + 1]):
+                            t = ctri[j]
+                            if mesh.owner[t] != m:
+                                continue
+                            if (cx != max(first[t, 0], lo[0]) or cy != max(first[t, 1], lo[1])
+                                    or cz != max(first[t, 2], lo[2])):
+                                continue
+                            d, _, _, _, _ = _triangle_gap(mesh, t, q)
+                            if d < r:
+                                if k0 + count < limit:
+                                    out[k0 + count] = 3 * t + g + 1
+                                count += 1
+    return count
+
+
+@njit(**_OPT)
+def _near_mesh(p, nl, mesh, grid, order):
+    """The near-triangle list of the sorted rows (within R + skin), the springs carried over from
+    the old rows order[a] by entry; the build time for the meshes' drift."""
+    pos, rad, skin, lz = p.position, p.radius, grid.skin, grid.period
+    off, ent, shear = nl.mesh_offsets, nl.mesh_entries, nl.mesh_shear
+    n = pos.shape[0]
+    old_off, old_ent, old_shear = off.copy(), ent[:off[n]].copy(), shear[:off[n]].copy()
+    off[0] = 0
+    for a in range(n):
+        off[a + 1] = off[a] + _mesh_row(pos[a, 0], pos[a, 1], pos[a, 2], rad[a] + skin, mesh, lz, ent, off[a],
+                                        ent.shape[0])
+        b = order[a]
+        for k in range(off[a], off[a + 1]):
+            shear[k, 0] = shear[k, 1] = shear[k, 2] = 0.0
+            for k2 in range(old_off[b], old_off[b + 1]):
+                if old_ent[k2] == ent[k]:
+                    shear[k, 0], shear[k, 1], shear[k, 2] = old_shear[k2, 0], old_shear[k2, 1], old_shear[k2, 2]
+                    break
+    nl.mesh_built[0] = mesh.clock[0]
+
+
+@njit(**_OPT)
+def mesh_loads(p, nl, mesh, walls, lz, out):
+    """out[m] = the force the particles put on mesh m, N (the springs as they stand)."""
+    out[:, :] = 0.0
+    if mesh.triangles.shape[0] == 0:
+        return
+    for i in range(p.position.shape[0]):
+        for m in range(out.shape[0]):
+            f, _ = _mesh_contacts(p, nl, mesh, walls, i, lz, 1.0, 0.0, np.int64(m))
+            out[m, 0] -= f[0]
+            out[m, 1] -= f[1]
+            out[m, 2] -= f[2]
+
+
 @njit(inline="always", **_OPT)
 def _kick_one(p, work, i, h):
     """Kick of particle i over h: v += h (F + f_ext) / m, omega += h T / I (1/m, 1/I from `inverses`)."""
@@ -908,25 +1205,26 @@ def _drift_one(p, i, dt):
 
 
 @njit(parallel=True, **_OPT)
-def _total_forces(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks):
-    """force = m g + pair forces (buffers summed in chunk order) + walls.
+def _total_forces(p, nl, work, walls, mesh, gravity, lz, dt, dt_inc, kicks):
+    """force = m g + pair forces (buffers summed in chunk order) + walls + mesh walls.
 
     Then, per particle (so the result does not depend on the chunking):
     kicks = 0 nothing; 1 the closing half kick of this step; 2 that, the
     opening half kick of the next step and its drift (max_drift as in `_kick_drift`).
     """
     for q in prange(work.particle_chunk.shape[0] - 1):
-        _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, np.int64(q))
+        _total_range(p, nl, work, walls, mesh, gravity, lz, dt, dt_inc, kicks, np.int64(q))
 
 
 @njit(**_OPT)
-def _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q):
+def _total_range(p, nl, work, walls, mesh, gravity, lz, dt, dt_inc, kicks, q):
     """`_total_forces` of the particles of range q (work.particle_chunk)."""
     chunk, span, wall_flags = nl.chunk, nl.span, nl.wall_flags
     fbuf, tbuf, pchunk, dmax = work.force_buffer, work.torque_buffer, work.particle_chunk, work.max_drift
     mass, force, torque, wall_shear = p.mass, p.force, p.torque, p.wall_shear
     nc = chunk.shape[0] - 1
     nw = wall_shear.shape[1]
+    meshes = mesh.triangles.shape[0] > 0
     for i in range(pchunk[q], pchunk[q + 1]):
         m = mass[i]
         fx, fy, fz = m * gravity[0], m * gravity[1], m * gravity[2]
@@ -954,6 +1252,14 @@ def _total_range(p, nl, work, walls, gravity, lz, dt, dt_inc, kicks, q):
                 tx += t[0]
                 ty += t[1]
                 tz += t[2]
+        if meshes:
+            f, t = _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, np.int64(-1))
+            fx += f[0]
+            fy += f[1]
+            fz += f[2]
+            tx += t[0]
+            ty += t[1]
+            tz += t[2]
         force[i, 0], force[i, 1], force[i, 2] = fx, fy, fz
         torque[i, 0], torque[i, 1], torque[i, 2] = tx, ty, tz
         if kicks >= 1:
@@ -978,7 +1284,15 @@ def forces(p, nl, work, system, dt_inc, kicks):
     spring increment's step (0: the springs stay). Needs `inverses` done."""
     _pair_forces(p, nl, work, system.pair, system.grid.period, system.dt, dt_inc)
     work.max_drift[:] = 0.0
-    _total_forces(p, nl, work, system.walls, system.gravity, system.grid.period, system.dt, dt_inc, kicks)
+    _total_forces(p, nl, work, system.walls, system.mesh, system.gravity, system.grid.period, system.dt, dt_inc,
+                  kicks)
+
+
+@njit(inline="always", **_OPT)
+def mesh_drift2(mesh, nl):
+    """The squared distance the fastest mesh moved since the last build, m^2 (0 without a moving mesh)."""
+    d = mesh.speed * (mesh.clock[0] - nl.mesh_built[0])
+    return d * d
 
 
 @njit(**_OPT)
@@ -1036,7 +1350,7 @@ def run(n_steps, resume, clock, counters, p, nl, work, system):
     dmax = work.max_drift
     npc = dmax.shape[0]
     lim2 = (0.5 * (system.grid.skin - max(system.pair.reach, system.walls.reach))) ** 2
-    dt = system.dt
+    dt, mesh = system.dt, system.mesh
     inverses(p, work)
     if not resume:
         _kick_drift(p, work, dt)
@@ -1047,8 +1361,9 @@ def run(n_steps, resume, clock, counters, p, nl, work, system):
                 worst = dmax[q]
         if not math.isfinite(worst):
             return Status.NOT_FINITE, s, 0
-        if worst > lim2 or (resume and s == 0):
-            status, m = rebuild(p, nl, system.walls, system.grid)
+        mesh.clock[0] = clock[0] + dt
+        if worst > lim2 or mesh_drift2(mesh, nl) > lim2 or (resume and s == 0):
+            status, m = rebuild(p, nl, system.walls, system.grid, mesh)
             if status != Status.OK:
                 return status, s, m
             counters[1] += 1

@@ -74,6 +74,48 @@ class RigidBodies:
 
 
 @dataclass(eq=False)
+class MeshContacts:
+    """The near-triangle list of the mesh walls (`tuyere.particles.mesh`), rows in the particle order.
+
+    Attributes
+    ----------
+    offsets : ndarray of shape (N + 1,), int64
+        CSR row starts.
+    entries : ndarray of shape (capacity,), int64
+        3 t + g + 1: triangle t within skin of the sphere at the last build, in the z image g (-1, 0, 1).
+    shear : ndarray of shape (capacity, 3), m
+        The tangential spring of each (particle, triangle) contact.
+    feature : ndarray of shape (capacity, 3), int64
+        Scratch of the force loop: the feature each contact touches.
+    built : ndarray of shape (1,), s
+        The time of the last build.
+    """
+
+    offsets: np.ndarray
+    entries: np.ndarray
+    shear: np.ndarray
+    feature: np.ndarray
+    built: np.ndarray
+
+    @classmethod
+    def create(cls, n: int, capacity: int) -> MeshContacts:
+        """An empty list for n particles."""
+        return cls(np.zeros(n + 1, np.int64), np.zeros(capacity, np.int64), np.zeros((capacity, 3)),
+                   np.zeros((capacity, 3), np.int64), np.zeros(1))
+
+    def copy(self) -> MeshContacts:
+        return MeshContacts(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def grow(self, needed: int) -> None:
+        """Reallocate for at least ``needed`` entries (x1.3), keeping the list and its springs."""
+        cap = int(needed * 1.3) + 16
+        m = int(self.offsets[-1])
+        entries, shear = np.zeros(cap, np.int64), np.zeros((cap, 3))
+        entries[:m], shear[:m] = self.entries[:m], self.shear[:m]
+        self.entries, self.shear, self.feature = entries, shear, np.zeros((cap, 3), np.int64)
+
+
+@dataclass(eq=False)
 class ParticleState:
     """Spheres, their contacts and their neighbour list (float64, SI units).
 
@@ -134,6 +176,9 @@ class ParticleState:
         Clumps: the body of each row (permuted with the rows). None for spheres.
     bodies : RigidBodies or None
         Clumps: the rigid bodies. None for spheres.
+    mesh_contacts : MeshContacts or None
+        The near-triangle list of a system with mesh walls (made at its first step; not checkpointed,
+        so a resumed run starts the mesh springs afresh). None without.
     """
 
     position: np.ndarray
@@ -159,6 +204,7 @@ class ParticleState:
     list_built: bool = False
     body: np.ndarray | None = None
     bodies: RigidBodies | None = None
+    mesh_contacts: MeshContacts | None = None
 
     @classmethod
     def create(cls, position, radius, density, *, velocity=None, angular_velocity=None, n_walls=0,
@@ -277,7 +323,8 @@ class ParticleState:
 
     def copy(self) -> ParticleState:
         """A deep copy."""
-        return ParticleState(**{f.name: (v.copy() if isinstance(v := getattr(self, f.name), (np.ndarray, RigidBodies))
+        return ParticleState(**{f.name: (v.copy() if isinstance(v := getattr(self, f.name),
+                                                                  (np.ndarray, RigidBodies, MeshContacts))
                                          else v) for f in fields(self)})
 
     def with_chunks(self, chunks: int) -> ParticleState:

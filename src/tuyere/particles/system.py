@@ -4,7 +4,8 @@ Contacts (`tuyere.particles.contact`): Hertz-Mindlin no-slip with damping, a
 Coulomb-capped tangential spring with history, a constant-torque (type-A)
 rolling resistance on the relative spin or on each sphere's own, and a cohesion
 law (`tuyere.particles.cohesion`: none, sjkr or jkr); walls (planes and axis-aligned boxes, closest point) use the same
-law with R_wall = m_wall = inf and the wall material. Gravity, periodic z.
+law with R_wall = m_wall = inf and the wall material; triangle-mesh walls (`tuyere.particles.mesh`)
+too, each with its own friction. Gravity, periodic z.
 
 Time integration: velocity Verlet with rotation (kick-drift-kick)::
 
@@ -30,7 +31,8 @@ from tuyere.particles import _bodies, _kernels
 from tuyere.particles.cohesion import LAWS, jkr_work_of_adhesion
 from tuyere.particles.cohesion import reach as cohesion_reach
 from tuyere.particles.contact import damping_factor, effective_modulus, effective_shear_modulus, young_modulus
-from tuyere.particles.state import ParticleState
+from tuyere.particles.mesh import MeshWall, case_meshes, kernel_mesh
+from tuyere.particles.state import MeshContacts, ParticleState
 
 GRAVITY = (0.0, -STANDARD_GRAVITY, 0.0)
 
@@ -40,6 +42,9 @@ _NO_BODY = np.zeros(0, np.int64)
 #: below this many particles a step runs on one thread (starting the threads
 #: of a parallel region costs more than the work); the results do not change.
 SERIAL_BELOW = 1000
+
+#: the near-triangle list of a system without mesh walls: never built, never read
+_NO_MESH_CONTACTS = MeshContacts.create(0, 0)
 
 
 @dataclass(frozen=True)
@@ -141,13 +146,16 @@ class DEMSystem:
     #: the largest gaps at which the cohesion acts on a pair and on a wall, m (`cohesion.reach`)
     reach: float = 0.0
     wall_reach: float = 0.0
+    #: triangle-mesh walls (`tuyere.particles.mesh`), the walls' moduli, each its own friction
+    meshes: tuple[MeshWall, ...] = ()
     _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def create(cls, dt, *, lo, hi, radius_max, shear_modulus, poisson_ratio, restitution, friction,
                rolling_friction=0.0, walls=(), wall_shear_modulus=None, wall_poisson_ratio=None, skin=None,
                gravity=GRAVITY, rolling_spin="relative", cohesion="none", cohesion_energy_density=None,
-               cohesion_energy_density_wall=None, surface_energy=None, surface_energy_wall=None) -> DEMSystem:
+               cohesion_energy_density_wall=None, surface_energy=None, surface_energy_wall=None,
+               meshes=()) -> DEMSystem:
         """A system of one particle material.
 
         Parameters
@@ -165,6 +173,8 @@ class DEMSystem:
         restitution, friction, rolling_friction : float
             e, mu_s and mu_r particle-particle (walls carry their own mu).
         walls : sequence of `Wall`
+        meshes : sequence of `tuyere.particles.mesh.MeshWall`
+            Triangle-mesh walls (the walls' moduli); their names and the walls' all different.
         skin : float, optional
             Neighbour-list skin, m (default 0.1 R_max).
         gravity : sequence of 3 floats, m/s^2
@@ -197,6 +207,9 @@ class DEMSystem:
                             f"for the periodic z minimum image, got {lz:g} m")
         if len(walls) > 62:
             raise ValueError("at most 62 walls")
+        names = [w.name for w in walls] + [m.name for m in meshes]
+        if len(set(names)) < len(names):
+            raise CaseError(f"walls.mesh: names {names} repeat one (walls and meshes report loads by name)")
         modulus = effective_modulus(e_p, poisson_ratio, e_p, poisson_ratio)
         wall_modulus = effective_modulus(e_p, poisson_ratio, e_w, wn)
         reach = cohesion_reach(cohesion, k, 0.5 * radius_max, modulus)
@@ -211,7 +224,7 @@ class DEMSystem:
             restitution=float(restitution), friction=float(friction), rolling_friction=float(rolling_friction),
             walls=tuple(walls), rolling_spin=rolling_spin, gravity=tuple(map(float, gravity)),
             cohesion=cohesion, cohesion_parameter=k, wall_cohesion_parameter=k_wall, reach=reach,
-            wall_reach=wall_reach,
+            wall_reach=wall_reach, meshes=tuple(meshes),
         )
 
     @classmethod
@@ -226,7 +239,8 @@ class DEMSystem:
         Walls listed in ``walls.stress_free`` get zero sliding and rolling
         friction; the others ``contact.friction_wall`` and
         ``case.rolling_friction_wall``. The cohesion is ``contact.cohesion``'s
-        (with its ``_wall`` parameter on every wall).
+        (with its ``_wall`` parameter on every wall). The ``[[walls.mesh]]``
+        STL files are read and checked (`tuyere.particles.mesh.case_meshes`).
         """
         from tuyere.particles.shapes import case_template, sub_sphere_radius_max
 
@@ -246,7 +260,7 @@ class DEMSystem:
             skin=case.dem.skin, rolling_spin=c.rolling_spin, cohesion=c.cohesion,
             cohesion_energy_density=c.cohesion_energy_density,
             cohesion_energy_density_wall=c.cohesion_energy_density_wall, surface_energy=c.surface_energy,
-            surface_energy_wall=c.surface_energy_wall,
+            surface_energy_wall=c.surface_energy_wall, meshes=case_meshes(case),
         )
 
     # ------------------------------------------------------------ the kernels' arguments
@@ -275,7 +289,8 @@ class DEMSystem:
                                        int(code), adhesion(self.cohesion_parameter), float(self.reach))
             grid = _kernels.Grid(origin=lo, spacing=ext / shape, shape=shape, period=float(ext[2]),
                                  skin=float(self.skin))
-            self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt))
+            self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt),
+                                                    kernel_mesh(self.meshes, self.cell_size))
         return self._cache["system"]
 
     def _sub_sphere_system(self) -> _kernels.System:
@@ -319,19 +334,27 @@ class DEMSystem:
                                   state.reference_position, ext, state.radius, state.mass, state.inertia, state.ids,
                                   state.wall_shear, _NO_BODY if state.body is None else state.body)
 
-    @staticmethod
-    def _neighbours(state) -> _kernels.NeighbourList:
+    def _neighbours(self, state) -> _kernels.NeighbourList:
+        m = state.mesh_contacts if self.meshes else _NO_MESH_CONTACTS
         return _kernels.NeighbourList(state.offsets, state.neighbours, state.shear, state.wall_flags, state.chunk,
-                                      state.span)
+                                      state.span, m.offsets, m.entries, m.shear, m.feature, m.built)
+
+    def _grow(self, state, status, needed):
+        """More capacity for the list that overflowed."""
+        if status == _kernels.Status.MESH_OVERFLOW:
+            state.mesh_contacts.grow(needed)
+        else:
+            state.grow_list(needed)
 
     def _rebuild(self, state):
         s = self._kernel_system()
         p = self._particles(state)
+        s.mesh.clock[0] = state.time
         while True:
-            status, needed = _kernels.rebuild(p, self._neighbours(state), s.walls, s.grid)
+            status, needed = _kernels.rebuild(p, self._neighbours(state), s.walls, s.grid, s.mesh)
             if status == _kernels.Status.OK:
                 break
-            state.grow_list(needed)
+            self._grow(state, status, needed)
         if state.bodies is not None:
             _bodies.refresh_rows(p, self._bodies(state)[0])
         state.builds += 1
@@ -341,6 +364,7 @@ class DEMSystem:
         """Forces and torques at the current state, no kicks (of clumps: their sub-spheres placed, the
         bodies' forces summed)."""
         p, work = self._particles(state), self._workspace(state)
+        self._kernel_system().mesh.clock[0] = state.time
         _kernels.inverses(p, work)
         if state.bodies is None:
             _kernels.forces(p, self._neighbours(state), work, self._kernel_system(), dt_inc, 0)
@@ -354,17 +378,28 @@ class DEMSystem:
         if state.wall_shear.shape[1:] != (len(self.walls), 3):
             raise ValueError(f"state has wall history for {state.wall_shear.shape[1]} walls, the system "
                              f"has {len(self.walls)}")
+        if self.meshes and (state.mesh_contacts is None or state.mesh_contacts.offsets.shape[0] != state.count + 1):
+            state.mesh_contacts = MeshContacts.create(state.count, 4 * state.count + 16)
+            state.list_built = False
 
     def wall_forces(self, state: ParticleState) -> dict[str, np.ndarray]:
-        """The force the particles put on each wall, N (3,) by wall name: the same contact law as
-        the step, the springs as they stand. At rest their y components and the floor's give where
-        the bed's weight goes (e.g. the share the front and back walls carry, Janssen's effect)."""
+        """The force the particles put on each wall and mesh wall, N (3,) by name: the same contact
+        law as the step, the springs as they stand. At rest their y components and the floor's give
+        where the bed's weight goes (e.g. the share the front and back walls carry, Janssen's effect)."""
+        self._check(state)
         if not state.list_built:
             self.prepare(state)
         s = self._kernel_system()
         out = np.zeros((len(self.walls), 3))
-        _kernels.wall_loads(self._particles(state), self._neighbours(state), s.walls, s.grid.period, out)
-        return {w.name: out[k] for k, w in enumerate(self.walls)}
+        p, nl = self._particles(state), self._neighbours(state)
+        _kernels.wall_loads(p, nl, s.walls, s.grid.period, out)
+        loads = {w.name: out[k] for k, w in enumerate(self.walls)}
+        if self.meshes:
+            out = np.zeros((len(self.meshes), 3))
+            s.mesh.clock[0] = state.time
+            _kernels.mesh_loads(p, nl, s.mesh, s.walls, s.grid.period, out)
+            loads.update({m.name: out[k] for k, m in enumerate(self.meshes)})
+        return loads
 
     def prepare(self, state: ParticleState) -> None:
         """Build the neighbour list and the forces of a fresh state (done by
@@ -428,8 +463,8 @@ class DEMSystem:
             status, k, needed = step(n_steps - done, resume)
             done += k
             state.time, state.step, state.builds = float(clock[0]), int(counters[0]), int(counters[1])
-            if status == _kernels.Status.OVERFLOW:
-                state.grow_list(needed)
+            if status in (_kernels.Status.OVERFLOW, _kernels.Status.MESH_OVERFLOW):
+                self._grow(state, status, needed)
                 resume = True
             elif status == _kernels.Status.NOT_FINITE:
                 raise SimulationError(f"DEM: a particle position became NaN/inf at t = {state.time:.6g} s "

@@ -1,0 +1,154 @@
+"""Triangle-mesh walls of the particles: STL files read and checked, and their kernel form.
+
+A `MeshWall` is a triangle surface with its own friction and rolling friction (the moduli are the
+box walls', ``walls.shear_modulus`` and ``walls.poisson_ratio``), translating at a constant
+velocity u: at time t (`ParticleState.time`) its vertices are x_v + u t, and a contact's relative
+velocity is v_i - u. Vertices are shared between triangles (trimesh merges duplicates on reading):
+the shared vertex indices are the adjacency the contact rule uses (`_kernels._shadowed`).
+
+The sphere-triangle contact, the rule that counts a contact on a shared edge or vertex once, the
+triangle grid and the costs are in docs/dem.md, "Mesh walls".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tuyere.errors import CaseError
+from tuyere.particles import _kernels
+
+
+@dataclass(frozen=True, eq=False)
+class MeshWall:
+    """A triangle-mesh wall: ``vertices`` (V, 3) m at t = 0, ``triangles`` (T, 3) vertex indices,
+    friction mu_s and rolling friction mu_r, ``velocity`` u (m/s) of its translation."""
+
+    name: str
+    vertices: np.ndarray
+    triangles: np.ndarray
+    friction: float
+    rolling_friction: float = 0.0
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def normals(self) -> np.ndarray:
+        """(T, 3) unit normals n = (b - a) x (c - a) / |...| (counter-clockwise abc seen from n's side)."""
+        v = self.vertices[self.triangles]
+        n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        return n / np.linalg.norm(n, axis=1)[:, None]
+
+    @classmethod
+    def from_stl(cls, name, path, *, friction, rolling_friction=0.0, velocity=(0.0, 0.0, 0.0), scale=1.0,
+                 closed=False, lo=None, hi=None) -> MeshWall:
+        """Read and check the STL file ``path`` (`read_stl`), vertices times ``scale`` (the file's unit in
+        m); with ``lo``, ``hi`` (m) the mesh must lie in that box (the particle domain)."""
+        vertices, triangles = read_stl(path, scale=scale, closed=closed, name=name)
+        if lo is not None:
+            check_inside(name, vertices, lo, hi)
+        return cls(name, vertices, triangles, float(friction), float(rolling_friction),
+                   tuple(float(x) for x in velocity))
+
+
+def read_stl(path, *, scale=1.0, closed=False, name="mesh") -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) m and triangles (T, 3) int64 of an ASCII or binary STL file, duplicates merged.
+
+    Raises `CaseError` (one line naming the mesh and the file) for a missing or unreadable file, a
+    degenerate triangle (area below 1e-12 of the bounding box's diagonal squared, or two corners one
+    vertex), and with ``closed``: a surface that is not watertight, one whose winding is inconsistent,
+    or one whose normals point inwards (a negative enclosed volume).
+    """
+    import trimesh
+
+    where = f"walls.mesh {name!r}: {path}"
+    if not Path(path).is_file():
+        raise CaseError(f"{where}: no such STL file")
+    try:
+        mesh = trimesh.load_mesh(str(path), file_type="stl", process=True)
+    except Exception as err:  # noqa: BLE001 (trimesh raises many kinds on a bad file)
+        raise CaseError(f"{where}: not a readable STL file ({type(err).__name__}: {err})") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise CaseError(f"{where}: not a readable STL file (no triangles)")
+    vertices = np.asarray(mesh.vertices, np.float64) * float(scale)
+    triangles = np.asarray(mesh.faces, np.int64)
+    v = vertices[triangles]
+    area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+    diagonal2 = float(np.sum(np.ptp(vertices, axis=0) ** 2))
+    bad = np.flatnonzero(area <= 1e-12 * diagonal2)
+    if bad.size:
+        raise CaseError(f"{where}: {bad.size} degenerate (zero-area) triangles, the first triangle {bad[0]} "
+                        f"at {v[bad[0]].mean(axis=0).round(6).tolist()} m")
+    if closed:
+        if not mesh.is_watertight:
+            raise CaseError(f"{where}: not watertight (walls.mesh closed = true: every edge shared by two triangles)")
+        if not mesh.is_winding_consistent:
+            raise CaseError(f"{where}: inconsistent winding (neighbouring triangles face opposite ways)")
+        if mesh.volume < 0:
+            raise CaseError(f"{where}: inverted normals (a closed mesh of negative volume {mesh.volume * scale**3:.3g} "
+                            "m^3: its normals point inwards)")
+    return vertices, triangles
+
+
+def check_inside(name, vertices, lo, hi) -> None:
+    """A `CaseError` unless every vertex lies in the box lo..hi (m; 1e-9 of the box's size of slack)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    tol = 1e-9 * float(np.max(hi - lo))
+    vmin, vmax = vertices.min(axis=0), vertices.max(axis=0)
+    if np.any(vmin < lo - tol) or np.any(vmax > hi + tol):
+        raise CaseError(f"walls.mesh {name!r}: outside the particle domain (the mesh spans "
+                        f"{vmin.round(6).tolist()} .. {vmax.round(6).tolist()} m, the domain "
+                        f"{lo.tolist()} .. {hi.tolist()} m)")
+
+
+def case_meshes(case) -> list[MeshWall]:
+    """The ``[[walls.mesh]]`` of a case, read and checked (the domain 0..length, 0..height, 0..thickness)."""
+    d = case.domain
+    return [MeshWall.from_stl(m.name, m.file, friction=m.friction, rolling_friction=m.rolling_friction,
+                              velocity=m.velocity, scale=m.scale, closed=m.closed, lo=(0.0, 0.0, 0.0),
+                              hi=(d.length, d.height, d.thickness))
+            for m in case.walls.mesh]
+
+
+def kernel_mesh(meshes, cell: float) -> _kernels.Mesh:
+    """The meshes as the kernels take them (`_kernels.Mesh`): their triangles in one array, a cell grid
+    of spacing about ``cell`` (m, the particle grid's 2 R_max + skin) over their rest-frame bounding box,
+    each triangle listed in the cells its bounding box meets. No mesh: zero triangles (the kernels then
+    skip the mesh walls)."""
+    vertices, triangles, normal, owner, start = [], [], [], [], 0
+    for k, m in enumerate(meshes):
+        vertices.append(np.asarray(m.vertices, float))
+        triangles.append(np.asarray(m.triangles, np.int64) + start)
+        normal.append(m.normals)
+        owner.append(np.full(len(m.triangles), k, np.int64))
+        start += len(m.vertices)
+    cat = lambda parts, shape, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(shape, dtype)
+    v, t = cat(vertices, (0, 3), float), cat(triangles, (0, 3), np.int64)
+    velocity = np.array([m.velocity for m in meshes], float).reshape(-1, 3)
+    if len(t):
+        corners = v[t]
+        tlo, thi = corners.min(axis=1), corners.max(axis=1)
+        origin, top = tlo.min(axis=0) - 1e-9 * cell, thi.max(axis=0) + 1e-9 * cell
+        shape = np.maximum(1, np.ceil((top - origin) / cell)).astype(np.int64)
+        spacing = (top - origin) / shape
+        first = np.clip(np.floor((tlo - origin) / spacing), 0, shape - 1).astype(np.int64)
+        last = np.clip(np.floor((thi - origin) / spacing), 0, shape - 1).astype(np.int64)
+    else:
+        origin, spacing, shape = np.zeros(3), np.ones(3), np.ones(3, np.int64)
+        first = last = np.zeros((0, 3), np.int64)
+    cells = [[] for _ in range(int(np.prod(shape)))]
+    for k in range(len(t)):
+        for cx in range(first[k, 0], last[k, 0] + 1):
+            for cy in range(first[k, 1], last[k, 1] + 1):
+                for cz in range(first[k, 2], last[k, 2] + 1):
+                    cells[(cx * shape[1] + cy) * shape[2] + cz].append(k)
+    cell_start = np.concatenate([[0], np.cumsum([len(c) for c in cells])]).astype(np.int64)
+    cell_triangles = np.array([k for c in cells for k in c], np.int64)
+    return _kernels.Mesh(
+        vertices=v, triangles=t, normal=cat(normal, (0, 3), float), owner=cat(owner, (0,), np.int64),
+        friction=np.array([m.friction for m in meshes], float),
+        rolling_friction=np.array([m.rolling_friction for m in meshes], float), velocity=velocity,
+        speed=float(np.linalg.norm(velocity, axis=1).max()) if len(meshes) else 0.0, origin=origin,
+        spacing=spacing, shape=shape, cell_start=cell_start, cell_triangles=cell_triangles, first_cell=first,
+        clock=np.zeros(1))
