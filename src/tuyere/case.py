@@ -114,8 +114,22 @@ class Particles(_Section):
         return 0.5 * (self.diameter_max or self.diameter)
 
 
+class MeshWall(_Section):
+    """A triangle-mesh wall from an STL file (`tuyere.particles.mesh`, docs/dem.md "Mesh walls")."""
+
+    name: str = Field(pattern=CASE_NAME, description="names the mesh's load (DEMSystem.wall_forces)")
+    file: str = Field(description="STL file (ASCII or binary), relative to the case file's folder")
+    scale: float = Field(1.0, gt=0, description="the STL unit in m (0.001: a file in mm)")
+    friction: float | None = Field(None, ge=0, description="static friction particle-mesh; default "
+                                                           "contact.friction_wall")
+    rolling_friction: float | None = Field(None, ge=0, description="mu_r particle-mesh; default the walls'")
+    velocity: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="u of its translation, m/s: the "
+                                                 "vertices at x + u t")
+    closed: bool = Field(False, description="a closed surface: must be watertight with outward normals")
+
+
 class Walls(_Section):
-    """Wall material (walls are planes and the tuyere box, R = inf, m = inf)."""
+    """Wall material (walls are planes, the tuyere box and triangle meshes, R = inf, m = inf)."""
 
     shear_modulus: float = Field(1.0e8, gt=0, description="G of the walls, Pa")
     poisson_ratio: float = Field(0.21, ge=0, lt=0.5, description="nu of the walls")
@@ -123,12 +137,17 @@ class Walls(_Section):
         default_factory=list, description="walls with zero friction (the paper's stress-free wall)"
     )
     front_back: bool = Field(False, description="walls at z = 0 (front) and z = thickness (back) instead of periodic z")
+    mesh: list[MeshWall] = Field(default_factory=list, description="triangle-mesh walls ([[walls.mesh]] tables)")
 
     @model_validator(mode="after")
     def _front_back_named(self):
         named = {"front", "back"} & set(self.stress_free)
         if named and not self.front_back:
             raise ValueError(f"stress_free: {sorted(named)} name walls that exist only with walls.front_back = true")
+        names = [m.name for m in self.mesh]
+        taken = {"left", "right", "floor", "tuyere", "front", "back"}
+        if len(set(names)) < len(names) or taken & set(names):
+            raise ValueError(f"mesh: names {names}: each its own, and none of {sorted(taken)}")
         return self
 
 
@@ -591,6 +610,11 @@ def read_case_dict(spec: str | Path) -> tuple[dict, str]:
     if not data:
         raise CaseError(f"{source}: an empty case file; a case with its sections expected "
                         "(`tuyere cases show paper-slot` prints one to edit)")
+    folder = path.parent if spec.endswith(".toml") or path.is_file() else Path.cwd()
+    meshes = data.get("walls", {}).get("mesh", []) if isinstance(data.get("walls"), dict) else []
+    for m in meshes if isinstance(meshes, list) else []:
+        if isinstance(m, dict) and isinstance(m.get("file"), str):
+            m["file"] = str((folder / m["file"]).resolve())  # absolute: the run folder's copy finds it
     return data, source
 
 
@@ -609,6 +633,10 @@ def check_case(case: Case, *, force: bool = False) -> list[str]:
     """
     warnings = []
     check_memory(case)
+    if case.walls.mesh:
+        from tuyere.particles.mesh import case_meshes
+
+        case_meshes(case)  # each STL read and checked: one line naming the mesh and the file
     dt_r = case.rayleigh_step()
     for key in ("step", "settle_step"):
         dt = getattr(case.dem, key)

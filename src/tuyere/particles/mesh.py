@@ -103,9 +103,12 @@ def check_inside(name, vertices, lo, hi) -> None:
 
 
 def case_meshes(case) -> list[MeshWall]:
-    """The ``[[walls.mesh]]`` of a case, read and checked (the domain 0..length, 0..height, 0..thickness)."""
+    """The ``[[walls.mesh]]`` of a case, read and checked (the domain 0..length, 0..height, 0..thickness);
+    friction and rolling friction default to the walls' (``contact.friction_wall``, ``case.rolling_friction_wall``)."""
     d = case.domain
-    return [MeshWall.from_stl(m.name, m.file, friction=m.friction, rolling_friction=m.rolling_friction,
+    pick = lambda x, default: default if x is None else x
+    return [MeshWall.from_stl(m.name, m.file, friction=pick(m.friction, case.contact.friction_wall),
+                              rolling_friction=pick(m.rolling_friction, case.rolling_friction_wall),
                               velocity=m.velocity, scale=m.scale, closed=m.closed, lo=(0.0, 0.0, 0.0),
                               hi=(d.length, d.height, d.thickness))
             for m in case.walls.mesh]

@@ -1,0 +1,210 @@
+"""Triangle-mesh walls (`tuyere.particles.mesh`): the contact against analytic results, and the STL checks."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+import tomli_w
+import trimesh
+
+from tuyere.case import load_case
+from tuyere.cli import main
+from tuyere.particles import DEMSystem, Wall
+from tuyere.particles.mesh import MeshWall
+
+R, RHO, G = 0.005, 2500.0, 9.81
+
+
+def _system(walls=(), meshes=(), *, friction=0.5, dt=1e-5, restitution=0.5, gravity=(0.0, -G, 0.0)):
+    # Rayleigh step pi R sqrt(rho / G) / (0.1631 nu + 0.8766) = 0.27 ms: dt = 10 us is 4 % of it
+    return DEMSystem.create(dt, lo=(0, -0.1, 0), hi=(0.2, 0.1, 0.2), radius_max=R, shear_modulus=1e7,
+                            poisson_ratio=0.3, restitution=restitution, friction=friction, walls=walls,
+                            meshes=meshes, gravity=gravity)
+
+
+def _sheet(n, size=0.2, fan=False):
+    """The square 0..size in x and z at y = 0, n x n cells of two triangles each (normals +y); or with
+    ``fan`` the same square as a fan of 8 triangles around its centre vertex."""
+    if fan:
+        c = 0.5 * size
+        ring = [(0, 0), (c, 0), (size, 0), (size, c), (size, size), (c, size), (0, size), (0, c)]
+        v = np.array([(c, 0.0, c)] + [(x, 0.0, z) for x, z in ring])
+        t = np.array([(0, 1 + (k + 1) % 8, 1 + k) for k in range(8)])
+        return v, t
+    g = np.linspace(0.0, size, n + 1)
+    v = np.array([(x, 0.0, z) for x in g for z in g])
+    at = lambda i, j: i * (n + 1) + j
+    t = [tri for i in range(n) for j in range(n)
+         for tri in ((at(i, j), at(i, j + 1), at(i + 1, j)), (at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)))]
+    return v, np.array(t)
+
+
+def test_the_sheet_faces_up():
+    v, t = _sheet(3)
+    assert np.allclose(MeshWall("m", v, t, 0.5).normals, (0, 1, 0))
+    v, t = _sheet(1, fan=True)
+    assert np.allclose(MeshWall("m", v, t, 0.5).normals, (0, 1, 0))
+
+
+def test_a_drop_on_a_mesh_floor_rebounds_as_on_a_plane():
+    """A sphere dropped at 1 m/s on a triangle's face, and on a vertex shared by eight triangles, moves as
+    on the plane y = 0 to round-off (the face contact is the plane's arithmetic; on the vertex the normal
+    (x - q)/|x - q| has round-off components off y)."""
+    plane = _system([Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=0.5)])
+    for fan, x0 in ((False, (0.1031, 0.1012)), (True, (0.1, 0.1))):
+        mesh = _system(meshes=[MeshWall("floor", *_sheet(8, fan=fan), friction=0.5)])
+        paths = []
+        for system in (plane, mesh):
+            s = system.new_state([[x0[0], R + 1e-4, x0[1]]], R, RHO, velocity=[[0.3, -1.0, 0.0]],
+                                 angular_velocity=[[0.0, 0.0, 20.0]])
+            path = []
+            for _ in range(30):  # 6 ms: the contact (~0.15 ms) and the rebound
+                system.step(s, 20)
+                path.append(np.concatenate([s.position[0], s.velocity[0], s.angular_velocity[0]]))
+            paths.append(np.array(path))
+        assert paths[0][:, 4].max() > 0.3  # it rebounded (e = 0.5)
+        np.testing.assert_allclose(paths[1], paths[0], rtol=0, atol=1e-12)
+        assert np.array_equal(paths[1], paths[0]) or fan
+
+
+def _incline(theta, n=10, length=0.2):
+    """The sheet tilted by theta about z: it falls along +x, normal (sin, cos, 0)."""
+    v, t = _sheet(n, length)
+    c, s = math.cos(theta), math.sin(theta)
+    x = v[:, 0]
+    return np.column_stack([x * c, -x * s + 0.05, v[:, 2]]), t
+
+
+@pytest.mark.parametrize("theta_deg, mu", [(20.0, 0.5), (30.0, 0.1)])
+def test_a_sphere_rolls_or_slides_down_a_triangulated_incline(theta_deg, mu):
+    """Below the slip angle (tan theta < 7/2 mu) a sphere rolls without slip, a = 5/7 g sin theta; above
+    it slides, a = g (sin theta - mu cos theta). Over 20 mm of 80 triangles of 20 mm: it crosses shared
+    edges (and their diagonals). Margins: the normal settling is over in ~ 1 ms (damped Hertz, e = 0.5,
+    contact time 0.15 ms), measured from 20 ms on; a spring that restarts on the next triangle slips the
+    sphere by F/k_t ~ 1e-7 m per crossing, 1e-4 of the travel: 1 %."""
+    theta = math.radians(theta_deg)
+    mesh = MeshWall("incline", *_incline(theta), friction=mu)
+    system = _system(meshes=[mesh], friction=mu)
+    n = np.array([math.sin(theta), math.cos(theta), 0.0])
+    along = np.array([math.cos(theta), -math.sin(theta), 0.0])
+    x0 = np.array([0.0, 0.05, 0.1031]) + 0.02 * along + R * n
+    s = system.new_state([x0], R, RHO)
+    system.step(s, 2000)
+    v1, t1 = s.velocity[0] @ along, s.time
+    system.step(s, 8000)
+    v2, t2 = s.velocity[0] @ along, s.time
+    a = (v2 - v1) / (t2 - t1)
+    rolling = math.tan(theta) < 3.5 * mu
+    expect = 5 / 7 * G * math.sin(theta) if rolling else G * (math.sin(theta) - mu * math.cos(theta))
+    assert a == pytest.approx(expect, rel=0.01)
+    assert (s.position[0] - x0) @ along > 0.02  # crossed edges
+    spin = -s.angular_velocity[0, 2] * R  # rolling along +x spins about -z
+    if rolling:
+        assert spin == pytest.approx(v2, rel=0.01)
+    else:
+        assert spin < 0.9 * v2
+    assert system.wall_forces(s)["incline"] @ n == pytest.approx(-s.mass[0] * G * math.cos(theta), rel=0.01)
+
+
+@pytest.mark.parametrize("where", ["edge", "vertex"])
+def test_a_sphere_on_a_shared_edge_or_vertex_carries_its_weight_once(where):
+    """At rest on an edge shared by two triangles (the diagonal of a cell), or on the vertex of a fan of
+    eight, the mesh carries m g; and the overlap is one contact's, (3 m g / (4 E* sqrt R))^(2/3): the same
+    load on k contacts would sit at k^(-2/3) of it (0.63 on two, 0.25 on eight). Settled over 50 ms,
+    some 300 contact times of a damped (e = 0.5) Hertz contact: 1e-3."""
+    verts, tris = _sheet(1, fan=True) if where == "vertex" else _sheet(4)
+    system = _system(meshes=[MeshWall("floor", verts, tris, friction=0.5)])
+    x, z = (0.1, 0.1) if where == "vertex" else (0.075, 0.075)  # (0.075, 0.075): on the diagonal of a cell
+    s = system.new_state([[x, R, z]], R, RHO)
+    system.step(s, 5000)
+    m = s.mass[0]
+    load = system.wall_forces(s)["floor"]
+    np.testing.assert_allclose(load, (0.0, -m * G, 0.0), rtol=0, atol=1e-3 * m * G)
+    overlap = (3 * m * G / (4 * system.wall_modulus * math.sqrt(R))) ** (2 / 3)
+    assert R - s.position[0, 1] == pytest.approx(overlap, rel=1e-3)
+
+
+def test_a_translating_mesh_carries_a_resting_sphere():
+    """A sheet moving at u = (0.1, 0, 0) m/s under a sphere at rest: friction mu m g drags its bottom
+    along until the contact point moves with the sheet, v + omega R = u; the same impulse J gives
+    m v = J and I omega = R J, so omega R = 5/2 v and v = 2/7 u, then no slip (no rolling friction).
+    The slip lasts 2/7 u / (mu g) = 6 ms of the 30; the sheet moves 3 mm, 6 skins: rebuilt on its drift."""
+    u = 0.1
+    system = _system(meshes=[MeshWall("belt", *_sheet(4), friction=0.5, velocity=(u, 0.0, 0.0))])
+    s = system.new_state([[0.05, R, 0.1]], R, RHO)
+    system.step(s, 3000)
+    vx, wz = s.velocity[0, 0], s.angular_velocity[0, 2]
+    assert vx + wz * R == pytest.approx(u, rel=1e-3)  # the contact point moves with the sheet
+    assert vx == pytest.approx(2 / 7 * u, rel=1e-2)  # impulse: m v = F t, I w = -F R t, so w R = -5/2 v
+
+
+# ----------------------------------------------------------------- the loader's checks
+
+def _case_with_mesh(tmp_path, mesh: trimesh.Trimesh, **entry):
+    """A tiny case file in tmp_path with one mesh wall (its STL beside it)."""
+    mesh.export(tmp_path / "m.stl")
+    data = tomllib.loads(load_case("tiny").to_toml())
+    data["walls"]["mesh"] = [dict(name="obstacle", file="m.stl", **entry)]
+    path = tmp_path / "case.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def _cube(centre=(0.3, 0.3, 0.02), side=0.02):
+    box = trimesh.creation.box(extents=(side, side, side))
+    box.apply_translation(centre)
+    return box
+
+
+def _check(path, capsys):
+    """`tuyere check path` as the command line runs it (`tuyere.cli.main`): (exit code, stdout + stderr)."""
+    try:
+        main(["check", str(path)])
+        code = 0
+    except SystemExit as err:
+        code = err.code
+    out = capsys.readouterr()
+    return code, out.out + out.err
+
+
+def test_a_good_mesh_passes_tuyere_check_and_is_a_wall_of_the_case(tmp_path, capsys):
+    path = _case_with_mesh(tmp_path, _cube(), closed=True, friction=0.3)
+    code, output = _check(path, capsys)
+    assert code == 0, output
+    system = DEMSystem.from_case(load_case(path), 1e-5)
+    (mesh,) = system.meshes
+    assert mesh.name == "obstacle" and mesh.friction == 0.3 and len(mesh.triangles) == 12
+
+
+@pytest.mark.parametrize("bad, message", [
+    ("open", "not watertight"),
+    ("inverted", "inverted normals"),
+    ("degenerate", "degenerate (zero-area) triangles"),
+    ("outside", "outside the particle domain"),
+    ("missing", "no such STL file"),
+    ("unreadable", "not a readable STL file"),
+])
+def test_a_bad_mesh_is_one_line_from_tuyere_check(tmp_path, capsys, bad, message):
+    cube = _cube()
+    if bad == "open":
+        cube = trimesh.Trimesh(cube.vertices, cube.faces[:-2])
+    elif bad == "inverted":
+        cube.invert()
+    elif bad == "degenerate":
+        extra = np.array([[0.3, 0.35, 0.02], [0.31, 0.35, 0.02], [0.32, 0.35, 0.02]])
+        cube = trimesh.Trimesh(np.vstack([cube.vertices, extra]), np.vstack([cube.faces, [[8, 9, 10]]]),
+                               process=False)
+    elif bad == "outside":
+        cube = _cube(centre=(0.3, 0.3, 0.04))  # the tiny slot is 0.0443 m thick
+    path = _case_with_mesh(tmp_path, cube, closed=bad != "degenerate")
+    if bad == "missing":
+        (tmp_path / "m.stl").unlink()
+    elif bad == "unreadable":
+        (tmp_path / "m.stl").write_bytes(b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 1 2\n")
+    code, output = _check(path, capsys)
+    assert code == 2, output
+    lines = output.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "obstacle" in lines[0], output
