@@ -70,7 +70,7 @@ def test_a_drop_on_a_mesh_floor_rebounds_as_on_a_plane():
         assert np.array_equal(paths[1], paths[0]) or fan
 
 
-def _incline(theta, n=10, length=0.2):
+def _incline(theta, n=40, length=0.2):
     """The sheet tilted by theta about z: it falls along +x, normal (sin, cos, 0)."""
     v, t = _sheet(n, length)
     c, s = math.cos(theta), math.sin(theta)
@@ -81,7 +81,7 @@ def _incline(theta, n=10, length=0.2):
 @pytest.mark.parametrize("theta_deg, mu", [(20.0, 0.5), (30.0, 0.1)])
 def test_a_sphere_rolls_or_slides_down_a_triangulated_incline(theta_deg, mu):
     """Below the slip angle (tan theta < 7/2 mu) a sphere rolls without slip, a = 5/7 g sin theta; above
-    it slides, a = g (sin theta - mu cos theta). Over 20 mm of 80 triangles of 20 mm: it crosses shared
+    it slides, a = g (sin theta - mu cos theta). Over 10 mm or more of triangles of 5 mm: it crosses shared
     edges (and their diagonals). Margins: the normal settling is over in ~ 1 ms (damped Hertz, e = 0.5,
     contact time 0.15 ms), measured from 20 ms on; a spring that restarts on the next triangle slips the
     sphere by F/k_t ~ 1e-7 m per crossing, 1e-4 of the travel: 1 %."""
@@ -100,7 +100,7 @@ def test_a_sphere_rolls_or_slides_down_a_triangulated_incline(theta_deg, mu):
     rolling = math.tan(theta) < 3.5 * mu
     expect = 5 / 7 * G * math.sin(theta) if rolling else G * (math.sin(theta) - mu * math.cos(theta))
     assert a == pytest.approx(expect, rel=0.01)
-    assert (s.position[0] - x0) @ along > 0.02  # crossed edges
+    assert (s.position[0] - x0) @ along > 0.01  # over two cells of 5 mm: crossed edges and diagonals
     spin = -s.angular_velocity[0, 2] * R  # rolling along +x spins about -z
     if rolling:
         assert spin == pytest.approx(v2, rel=0.01)

@@ -1019,30 +1019,51 @@ def _owns(mesh, t, v):
 
 
 @njit(**_OPT)
-def _shadowed(mesh, entries, feature, k, lo, hi):
-    """Contact k of a particle's row lo:hi repeats one counted elsewhere: an edge contact where the
-    sphere touches the face of a triangle owning the edge, or the same edge from the other triangle
-    (the first in the row counts); a vertex contact where it touches a face or an edge owning the
-    vertex, or the same vertex from another triangle. The same z image only."""
+def _closest_point(mesh, entries, k, x, y, z, lz):
+    """The closest point q = x - d n of entry k's triangle to the centre (x, y, z), in the mesh's rest frame."""
+    t = entries[k] // 3
+    c = _in_mesh_frame(mesh, t, entries[k], x, y, z, lz)
+    d, n, _, _, _ = _triangle_gap(mesh, t, c)
+    return c[0] - d * n[0], c[1] - d * n[1], c[2] - d * n[2]
+
+
+@njit(**_OPT)
+def _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+    """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
+    the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
+    sqrt(tol2)). A face contact is one."""
     kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] % 3
     if kind == _FACE:
-        return False
+        return True
+    q = _closest_point(mesh, entries, k, x, y, z, lz)
     for k2 in range(lo, hi):
-        kind2 = feature[k2, 0]
-        if k2 == k or kind2 == _APART or entries[k2] % 3 != g:
+        t2 = entries[k2] // 3
+        if k2 == k or entries[k2] % 3 != g or not _owns(mesh, t2, f1) or (kind == _EDGE and not _owns(mesh, t2, f2)):
             continue
-        if kind2 == _FACE:
-            t2 = feature[k2, 1]
-            if _owns(mesh, t2, f1) and (kind == _VERTEX or _owns(mesh, t2, f2)):
-                return True
-        elif kind2 == _EDGE:
-            if kind == _EDGE and k2 < k and feature[k2, 1] == f1 and feature[k2, 2] == f2:
-                return True
-            if kind == _VERTEX and (feature[k2, 1] == f1 or feature[k2, 2] == f1):
-                return True
-        elif kind == _VERTEX and k2 < k and feature[k2, 1] == f1:
-            return True
-    return False
+        q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
+        if (q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 > tol2:
+            return False
+    return True
+
+
+@njit(**_OPT)
+def _counted(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+    """Contact k of a particle's row lo:hi counts: its closest point is a local minimum of the distance
+    over the surface (`_local_minimum`), and no earlier such contact of the row has the same point (the
+    same edge seen from both its triangles, a vertex from all of its own, a point on the edge of two
+    coplanar faces). So a sphere pressed into a flat triangulated surface touches it once, not once more
+    on each edge and vertex inside its contact disc."""
+    if not _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+        return False
+    q, g = _closest_point(mesh, entries, k, x, y, z, lz), entries[k] % 3
+    for k2 in range(lo, k):
+        if feature[k2, 0] == _APART or entries[k2] % 3 != g:
+            continue
+        q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
+        if ((q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 <= tol2
+                and _local_minimum(mesh, entries, feature, k2, lo, hi, x, y, z, lz, tol2)):
+            return False
+    return True
 
 
 @njit(**_OPT)
@@ -1050,8 +1071,8 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     """Sphere i on the mesh walls, through `contact` as `_on_wall` (R = m = I = inf, the wall's
     moduli, the mesh's mu_s and mu_r), with v_i - u the relative velocity of a mesh moving at u.
 
-    Each near triangle's closest feature (`_triangle_gap`), then the contacts that `_shadowed`
-    does not drop. only = -1: all meshes, the springs advanced (the step); only = m: mesh m's
+    Each near triangle's closest feature (`_triangle_gap`), then the contacts that count
+    (`_counted`). only = -1: all meshes, the springs advanced (the step); only = m: mesh m's
     contacts, the springs left as they stand. Returns the force and torque on i (3-tuples).
     """
     entries, feature, shear = nl.mesh_entries, nl.mesh_feature, nl.mesh_shear
@@ -1059,6 +1080,7 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     lo, hi = nl.mesh_offsets[i], nl.mesh_offsets[i + 1]
     R = p.radius[i]
     reach = walls.reach
+    tol2 = (1e-9 * R) ** 2  # closest points this close are one (round-off at a region's boundary: ~1e-16 R)
     for k in range(lo, hi):
         t = entries[k] // 3
         x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
@@ -1073,7 +1095,8 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
         m = mesh.owner[t]
         if only >= 0 and m != only:
             continue
-        if feature[k, 0] == _APART or _shadowed(mesh, entries, feature, k, lo, hi):
+        if feature[k, 0] == _APART or not _counted(mesh, entries, feature, k, lo, hi, pos[i, 0], pos[i, 1], pos[i, 2],
+                                                   lz, tol2):
             if only < 0:
                 shear[k, 0] = 0.0
                 shear[k, 1] = 0.0

@@ -4,7 +4,7 @@ A `MeshWall` is a triangle surface with its own friction and rolling friction (t
 box walls', ``walls.shear_modulus`` and ``walls.poisson_ratio``), translating at a constant
 velocity u: at time t (`ParticleState.time`) its vertices are x_v + u t, and a contact's relative
 velocity is v_i - u. Vertices are shared between triangles (trimesh merges duplicates on reading):
-the shared vertex indices are the adjacency the contact rule uses (`_kernels._shadowed`).
+the shared vertex indices are the adjacency the contact rule uses (`_kernels._counted`).
 
 The sphere-triangle contact, the rule that counts a contact on a shared edge or vertex once, the
 triangle grid and the costs are in docs/dem.md, "Mesh walls".
