@@ -12,7 +12,7 @@ import trimesh
 
 from tuyere.case import load_case
 from tuyere.cli import main
-from tuyere.particles import DEMSystem, Wall
+from tuyere.particles import DEMSystem, ParticleState, Wall, load_state, save_state
 from tuyere.particles.mesh import MeshWall
 
 R, RHO, G = 0.005, 2500.0, 9.81
@@ -139,6 +139,42 @@ def test_a_translating_mesh_carries_a_resting_sphere():
     vx, wz = s.velocity[0, 0], s.angular_velocity[0, 2]
     assert vx + wz * R == pytest.approx(u, rel=1e-3)  # the contact point moves with the sheet
     assert vx == pytest.approx(2 / 7 * u, rel=1e-2)  # impulse: m v = F t, I w = -F R t, so w R = -5/2 v
+
+
+def test_a_clump_rests_on_a_mesh_as_a_sphere_does():
+    """Clumps' sub-spheres go through the same kernels: a one-sphere clump at rest on the fan's vertex
+    loads the mesh with its weight, and sits at the sphere's overlap (as the edge/vertex test, 1e-3)."""
+    system = _system(meshes=[MeshWall("floor", *_sheet(1, fan=True), friction=0.5)])
+    volume = 4 / 3 * math.pi * R**3
+    s = ParticleState.create_clumps([[0.1, R, 0.1]], [[1.0, 0, 0, 0]], offset=[[0.0, 0, 0]], radius=[R],
+                                    share=[volume], start=[0, 1], inertia=[[0.4 * volume * R**2] * 3],
+                                    density=RHO)
+    system.step(s, 5000)
+    m = s.bodies.mass[0]
+    np.testing.assert_allclose(system.wall_forces(s)["floor"], (0.0, -m * G, 0.0), rtol=0, atol=1e-3 * m * G)
+    overlap = (3 * m * G / (4 * system.wall_modulus * math.sqrt(R))) ** (2 / 3)
+    assert R - s.bodies.position[0, 1] == pytest.approx(overlap, rel=1e-3)
+
+
+def test_a_run_on_a_moving_mesh_resumes_bit_for_bit(tmp_path):
+    """Saved and reloaded half way, a few spheres rolling and bouncing on a translating triangulated
+    incline continue as the run that was not stopped, to the bit (the near-triangle list and its springs
+    are in the file)."""
+    theta = math.radians(20.0)
+    system = _system(meshes=[MeshWall("incline", *_incline(theta), friction=0.5, velocity=(0.0, 0.0, 0.05))])
+    n = np.array([math.sin(theta), math.cos(theta), 0.0])
+    along = np.array([math.cos(theta), -math.sin(theta), 0.0])
+    x0 = np.array([[0.0, 0.05, z] for z in (0.0512, 0.0831, 0.1107)]) + 0.0303 * along + R * n
+    a = system.new_state(x0, R, RHO, velocity=[[0.0, 0.0, 0.1 * k] for k in range(3)])
+    system.step(a, 1000)
+    b = a.copy()
+    system.step(a, 1000)
+    save_state(tmp_path / "s.h5", b)
+    b = load_state(tmp_path / "s.h5")
+    assert b.mesh_contacts.offsets[-1] > 0 and np.abs(b.mesh_contacts.shear).max() > 0
+    system.step(b, 1000)
+    for name in ("position", "velocity", "angular_velocity", "ids"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
 # ----------------------------------------------------------------- the loader's checks

@@ -349,7 +349,7 @@ def test_the_kernels_tuples_hold_no_bool():
 
     from tuyere.particles import _kernels
 
-    for tup in (_kernels.ContactLaw, _kernels.Walls, _kernels.Grid, _kernels.System, _kernels.Reduced,
+    for tup in (_kernels.ContactLaw, _kernels.Walls, _kernels.Mesh, _kernels.Grid, _kernels.System, _kernels.Reduced,
                 _kernels.Particles, _kernels.NeighbourList, _kernels.Workspace):
         hints = typing.get_type_hints(tup)
         assert bool not in hints.values(), f"{tup.__name__} has a bool field"

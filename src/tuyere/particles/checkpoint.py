@@ -28,14 +28,16 @@ import numpy as np
 
 from tuyere.errors import CaseError
 from tuyere.io.rundir import h5_atomic
-from tuyere.particles.state import ParticleState, RigidBodies
+from tuyere.particles.state import MeshContacts, ParticleState, RigidBodies
 
 FORMAT = "tuyere.particles.state/3"
 #: older formats still read: the arrays they hold that the state no longer has (in the checksum, then dropped)
 _OLDER = {"tuyere.particles.state/1": ("fluid_impulse",), "tuyere.particles.state/2": ()}
 _SCALARS = ("time", "step", "builds", "list_built")
 #: the fields of a state that are not plain arrays of every state
-_OPTIONAL = ("body", "bodies")
+_OPTIONAL = ("body", "bodies", "mesh_contacts")
+#: the near-triangle list of a state stepped with mesh walls (``feature`` is scratch, not kept)
+_MESH_FIELDS = ("offsets", "entries", "shear", "built")
 #: the bodies' arrays a file holds (``row`` is rebuilt from the sub-spheres' ids)
 _BODY_FIELDS = ("position", "velocity", "orientation", "angular_momentum", "angular_velocity", "mass", "inertia",
                 "volume", "force", "torque", "start", "offset", "share")
@@ -74,6 +76,10 @@ def save_state(path: str | Path, state: ParticleState) -> None:
     if state.bodies is not None:
         arrays["body"] = state.body
         arrays.update({f"bodies/{name}": getattr(state.bodies, name) for name in _BODY_FIELDS})
+    if state.mesh_contacts is not None:
+        mc, k = state.mesh_contacts, int(state.mesh_contacts.offsets[-1])
+        arrays.update({"mesh/offsets": mc.offsets, "mesh/entries": mc.entries[:k], "mesh/shear": mc.shear[:k],
+                       "mesh/built": mc.built})
     scalars = dict(time=float(state.time), step=int(state.step), builds=int(state.builds),
                    list_built=bool(state.list_built), capacity=int(state.neighbours.shape[0]))
     with h5_atomic(path) as f:
@@ -108,13 +114,14 @@ def load_state(path: str | Path) -> ParticleState:
             clumps = {}
             if "bodies" in f:
                 clumps = {"body": f["body"][...], **{f"bodies/{name}": f[f"bodies/{name}"][...] for name in _BODY_FIELDS}}
+            mesh = {f"mesh/{name}": f[f"mesh/{name}"][...] for name in _MESH_FIELDS} if "mesh" in f else {}
             cap = int(f.attrs["capacity"])
             scal = dict(time=float(f.attrs["time"]), step=int(f.attrs["step"]), builds=int(f.attrs["builds"]),
                         list_built=bool(f.attrs["list_built"]))
             stored = f.attrs.get("sha256")  # absent in files written before it was added
     except (OSError, KeyError, ValueError, TypeError) as err:
         raise CaseError(f"{path}: not a readable particle state ({err})") from None
-    if stored is not None and _digest({**kw, **dropped, **clumps}, {**scal, "capacity": cap}) != stored:
+    if stored is not None and _digest({**kw, **dropped, **clumps, **mesh}, {**scal, "capacity": cap}) != stored:
         raise CaseError(f"{path}: damaged (its arrays do not match the checksum written with them)")
     _check_arrays(path, kw, cap)
     for name in _LIST:
@@ -124,7 +131,21 @@ def load_state(path: str | Path) -> ParticleState:
     if clumps:
         kw["body"] = clumps.pop("body")
         kw["bodies"] = _bodies(path, {k.removeprefix("bodies/"): v for k, v in clumps.items()}, kw)
+    if mesh:
+        kw["mesh_contacts"] = _mesh_contacts(path, {k.removeprefix("mesh/"): v for k, v in mesh.items()}, kw)
     return ParticleState(**kw, **scal)
+
+
+def _mesh_contacts(path, arrays: dict, kw: dict) -> MeshContacts:
+    """The near-triangle list of a file, checked for its shapes and counts (`CaseError` naming the array)."""
+    n, off, ent, shear = kw["radius"].shape[0], arrays["offsets"], arrays["entries"], arrays["shear"]
+    k = len(ent)
+    if (off.dtype != np.int64 or off.shape != (n + 1,) or off[0] != 0 or np.any(np.diff(off) < 0) or off[-1] != k
+            or ent.dtype != np.int64 or np.any(ent < 0) or shear.shape != (k, 3) or arrays["built"].shape != (1,)):
+        raise CaseError(f"{path}: mesh: not a near-triangle list of {n} particles; not a readable particle state")
+    out = MeshContacts.create(n, 4 * n + 16 if 4 * n + 16 > k else k)
+    out.offsets[:], out.entries[:k], out.shear[:k], out.built[:] = off, ent, shear, arrays["built"]
+    return out
 
 
 def _bodies(path, arrays: dict, kw: dict) -> RigidBodies:

@@ -177,8 +177,8 @@ class ParticleState:
     bodies : RigidBodies or None
         Clumps: the rigid bodies. None for spheres.
     mesh_contacts : MeshContacts or None
-        The near-triangle list of a system with mesh walls (made at its first step; not checkpointed,
-        so a resumed run starts the mesh springs afresh). None without.
+        The near-triangle list of a system with mesh walls (made at its first step, checkpointed with
+        the state). None without.
     """
 
     position: np.ndarray
