@@ -127,18 +127,24 @@ def test_a_sphere_on_a_shared_edge_or_vertex_carries_its_weight_once(where):
     assert R - s.position[0, 1] == pytest.approx(overlap, rel=1e-3)
 
 
-def test_a_translating_mesh_carries_a_resting_sphere():
-    """A sheet moving at u = (0.1, 0, 0) m/s under a sphere at rest: friction mu m g drags its bottom
-    along until the contact point moves with the sheet, v + omega R = u; the same impulse J gives
-    m v = J and I omega = R J, so omega R = 5/2 v and v = 2/7 u, then no slip (no rolling friction).
-    The slip lasts 2/7 u / (mu g) = 6 ms of the 30; the sheet moves 3 mm, 6 skins: rebuilt on its drift."""
-    u = 0.1
-    system = _system(meshes=[MeshWall("belt", *_sheet(4), friction=0.5, velocity=(u, 0.0, 0.0))])
+@pytest.mark.parametrize("axis, u, steps", [(0, 0.1, 3000), (2, 1.0, 25000)])
+def test_a_translating_mesh_carries_a_resting_sphere(axis, u, steps):
+    """A sheet moving at u under a sphere at rest: friction mu m g drags its bottom along until the
+    contact point moves with the sheet, v + omega x (-R e_y) = u; the same impulse J gives m v = J and
+    I omega = R J, so |omega| R = 5/2 v and v = 2/7 u, then no slip (no rolling friction). Along x
+    (0.1 m/s, 30 ms) the slip lasts 2/7 u / (mu g) = 6 ms and the sheet moves 3 mm, 6 skins: rebuilt on its
+    drift. Along z (1 m/s, 0.25 s) the sheet, as wide as the periodic slot, moves 0.25 m > lz = 0.2 m:
+    its images carry the contact on."""
+    velocity = np.zeros(3)
+    velocity[axis] = u
+    system = _system(meshes=[MeshWall("belt", *_sheet(4), friction=0.5, velocity=tuple(velocity))])
     s = system.new_state([[0.05, R, 0.1]], R, RHO)
-    system.step(s, 3000)
-    vx, wz = s.velocity[0, 0], s.angular_velocity[0, 2]
-    assert vx + wz * R == pytest.approx(u, rel=1e-3)  # the contact point moves with the sheet
-    assert vx == pytest.approx(2 / 7 * u, rel=1e-2)  # impulse: m v = F t, I w = -F R t, so w R = -5/2 v
+    system.step(s, steps)
+    v, w = s.velocity[0], s.angular_velocity[0]
+    contact_point = v + np.cross(w, (0.0, -R, 0.0))
+    np.testing.assert_allclose(contact_point, velocity, rtol=0, atol=1e-3 * u)
+    np.testing.assert_allclose(v, 2 / 7 * velocity, rtol=0, atol=1e-2 * u)
+    assert system.wall_forces(s)["belt"][1] == pytest.approx(-s.mass[0] * G, rel=1e-3)
 
 
 def test_a_clump_rests_on_a_mesh_as_a_sphere_does():

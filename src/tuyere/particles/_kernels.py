@@ -108,7 +108,7 @@ class NeighbourList(NamedTuple):
     chunk: np.ndarray       # (C + 1,) int64, row ranges of the force chunks
     span: np.ndarray        # (C,) int64, end of the rows chunk c writes to
     mesh_offsets: np.ndarray  # (N + 1,) int64, CSR rows of the near triangles (without meshes: (1,))
-    mesh_entries: np.ndarray  # (capacity,) int64, 3 t + g + 1: triangle t, its z image g in (-1, 0, 1)
+    mesh_entries: np.ndarray  # (capacity,) int64, t + T (g + IMAGE_BIAS): triangle t of T, in z image g
     mesh_shear: np.ndarray    # (capacity, 3) m, the spring of each (particle, triangle) contact
     mesh_feature: np.ndarray  # (capacity, 3) int64, scratch: the feature touched (`_mesh_contacts`)
     mesh_built: np.ndarray    # (1,) s, the time of the last build (the moving meshes' drift)
@@ -1003,13 +1003,18 @@ def _triangle_gap(mesh, t, x):
     return d, n, _EDGE, min(e0, e1), max(e0, e1)
 
 
+#: `NeighbourList.mesh_entries` = t + T (g + IMAGE_BIAS): the z image g of a mesh moving along z has no bound
+IMAGE_BIAS = 1 << 20
+
+
 @njit(inline="always", **_OPT)
 def _in_mesh_frame(mesh, t, code, x, y, z, lz):
-    """Particle centre (x, y, z) in the rest frame of triangle t's mesh, in z image g = code % 3 - 1:
-    x - u t_clock - g lz e_z."""
+    """Particle centre (x, y, z) in the rest frame of triangle t's mesh, in the z image g of entry
+    ``code``: x - u t_clock - g lz e_z."""
     m = mesh.owner[t]
     u, time = mesh.velocity, mesh.clock[0]
-    return x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - (code % 3 - 1) * lz
+    g = code // mesh.triangles.shape[0] - IMAGE_BIAS
+    return x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz
 
 
 @njit(**_OPT)
@@ -1021,7 +1026,7 @@ def _owns(mesh, t, v):
 @njit(**_OPT)
 def _closest_point(mesh, entries, k, x, y, z, lz):
     """The closest point q = x - d n of entry k's triangle to the centre (x, y, z), in the mesh's rest frame."""
-    t = entries[k] // 3
+    t = entries[k] % mesh.triangles.shape[0]
     c = _in_mesh_frame(mesh, t, entries[k], x, y, z, lz)
     d, n, _, _, _ = _triangle_gap(mesh, t, c)
     return c[0] - d * n[0], c[1] - d * n[1], c[2] - d * n[2]
@@ -1032,13 +1037,13 @@ def _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
     the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
     sqrt(tol2)). A face contact is one."""
-    kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] % 3
+    kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] // mesh.triangles.shape[0]
     if kind == _FACE:
         return True
     q = _closest_point(mesh, entries, k, x, y, z, lz)
     for k2 in range(lo, hi):
-        t2 = entries[k2] // 3
-        if k2 == k or entries[k2] % 3 != g or not _owns(mesh, t2, f1) or (kind == _EDGE and not _owns(mesh, t2, f2)):
+        t2 = entries[k2] % mesh.triangles.shape[0]
+        if k2 == k or entries[k2] // mesh.triangles.shape[0] != g or not _owns(mesh, t2, f1) or (kind == _EDGE and not _owns(mesh, t2, f2)):
             continue
         q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
         if (q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 > tol2:
@@ -1055,9 +1060,9 @@ def _counted(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     on each edge and vertex inside its contact disc."""
     if not _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
         return False
-    q, g = _closest_point(mesh, entries, k, x, y, z, lz), entries[k] % 3
+    q, g = _closest_point(mesh, entries, k, x, y, z, lz), entries[k] // mesh.triangles.shape[0]
     for k2 in range(lo, k):
-        if feature[k2, 0] == _APART or entries[k2] % 3 != g:
+        if feature[k2, 0] == _APART or entries[k2] // mesh.triangles.shape[0] != g:
             continue
         q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
         if ((q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 <= tol2
@@ -1082,7 +1087,7 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     reach = walls.reach
     tol2 = (1e-9 * R) ** 2  # closest points this close are one (round-off at a region's boundary: ~1e-16 R)
     for k in range(lo, hi):
-        t = entries[k] // 3
+        t = entries[k] % mesh.triangles.shape[0]
         x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
         d, _, kind, f1, f2 = _triangle_gap(mesh, t, x)
         if R - d <= -reach:
@@ -1091,7 +1096,7 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
             feature[k, 0], feature[k, 1], feature[k, 2] = kind, f1, f2
     fx = fy = fz = tx = ty = tz = 0.0
     for k in range(lo, hi):
-        t = entries[k] // 3
+        t = entries[k] % mesh.triangles.shape[0]
         m = mesh.owner[t]
         if only >= 0 and m != only:
             continue
@@ -1128,14 +1133,19 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
 
 @njit(**_OPT)
 def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
-    """The triangles within r of the sphere centre (x, y, z), in each z image, from the triangle grid:
-    3 t + g + 1 to out[k0:] while below ``limit`` (the rest only counted). A triangle listed in several
-    cells counts in the lowest cell its bounding box and the query box share. Returns the count."""
+    """The triangles within r of the sphere centre (x, y, z), in each z image g, from the triangle grid:
+    t + T (g + IMAGE_BIAS) to out[k0:] while below ``limit`` (the rest only counted). The images: the
+    centre's own, g0 = round((z - u_z t - z_mid) / lz) (z_mid the grid's middle), and its two neighbours.
+    A triangle listed in several cells counts in the lowest cell its bounding box and the query box
+    share. Returns the count."""
     orig, h, shape, first = mesh.origin, mesh.spacing, mesh.shape, mesh.first_cell
     cstart, ctri, time, u = mesh.cell_start, mesh.cell_triangles, mesh.clock[0], mesh.velocity
+    ntri = mesh.triangles.shape[0]
+    z_mid = orig[2] + 0.5 * h[2] * shape[2]
     count = 0
     for m in range(u.shape[0]):
-        for g in range(-1, 2):
+        g0 = int(round((z - u[m, 2] * time - z_mid) / lz))
+        for g in range(g0 - 1, g0 + 2):
             q = (x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz)
             lo = np.empty(3, np.int64)
             hi = np.empty(3, np.int64)
@@ -1163,7 +1173,7 @@ def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
                             d, _, _, _, _ = _triangle_gap(mesh, t, q)
                             if d < r:
                                 if k0 + count < limit:
-                                    out[k0 + count] = 3 * t + g + 1
+                                    out[k0 + count] = t + ntri * (g + IMAGE_BIAS)
                                 count += 1
     return count
 

@@ -82,7 +82,7 @@ class MeshContacts:
     offsets : ndarray of shape (N + 1,), int64
         CSR row starts.
     entries : ndarray of shape (capacity,), int64
-        3 t + g + 1: triangle t within skin of the sphere at the last build, in the z image g (-1, 0, 1).
+        t + T (g + 2^20): triangle t (of T) within skin of the sphere at the last build, in the z image g.
     shear : ndarray of shape (capacity, 3), m
         The tangential spring of each (particle, triangle) contact.
     feature : ndarray of shape (capacity, 3), int64
