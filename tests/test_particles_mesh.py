@@ -127,6 +127,40 @@ def test_a_sphere_on_a_shared_edge_or_vertex_carries_its_weight_once(where):
     assert R - s.position[0, 1] == pytest.approx(overlap, rel=1e-3)
 
 
+def _fold(alpha, sign):
+    """Two strips y = sign |x - 0.1| tan(alpha) meeting along z at x = 0.1 (a ridge: sign -1; a
+    valley: +1), two cells of two triangles per strip, normals up."""
+    xs, zs = (0.05, 0.1, 0.15), (0.0, 0.1, 0.2)
+    v = np.array([(x, sign * abs(x - 0.1) * math.tan(alpha), z) for x in xs for z in zs])
+    at = lambda i, j: 3 * i + j
+    t = [tri for i in range(2) for j in range(2)
+         for tri in ((at(i, j), at(i, j + 1), at(i + 1, j)), (at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)))]
+    return v, np.array(t)
+
+
+@pytest.mark.parametrize("shape", ["ridge", "valley"])
+def test_a_ridge_is_one_contact_and_a_valley_two(shape):
+    """On a convex ridge (faces at 20 degrees) a sphere above the ridge edge rests on that edge, one
+    contact along the vertical: the overlap of one Hertz contact under m g. In a concave valley (no
+    friction) it rests on both faces, each pushing F = m g / (2 cos alpha) along its normal: each overlap is Hertz's under F,
+    the centre at (R - delta) / cos alpha. Settled over 50 ms (as the edge/vertex test): 1e-3."""
+    alpha = math.radians(20.0)
+    ridge = shape == "ridge"  # frictionless in the valley: friction would carry part of the weight along the faces
+    system = _system(meshes=[MeshWall("fold", *_fold(alpha, -1 if ridge else 1), friction=0.5 if ridge else 0.0)])
+    y0 = R if ridge else R / math.cos(alpha)
+    s = system.new_state([[0.1, y0, 0.1031]], R, RHO)
+    system.step(s, 5000)
+    m = s.mass[0]
+    hertz = lambda f: (3 * f / (4 * system.wall_modulus * math.sqrt(R))) ** (2 / 3)
+    np.testing.assert_allclose(system.wall_forces(s)["fold"], (0.0, -m * G, 0.0), rtol=0, atol=1e-3 * m * G)
+    if ridge:
+        assert R - s.position[0, 1] == pytest.approx(hertz(m * G), rel=1e-3)
+    else:
+        gap = s.position[0, 1] * math.cos(alpha)  # the centre's distance to each face
+        assert R - gap == pytest.approx(hertz(m * G / (2 * math.cos(alpha))), rel=1e-3)
+    assert s.position[0, 0] == pytest.approx(0.1, abs=1e-9)
+
+
 @pytest.mark.parametrize("axis, u, steps", [(0, 0.1, 3000), (2, 1.0, 25000)])
 def test_a_translating_mesh_carries_a_resting_sphere(axis, u, steps):
     """A sheet moving at u under a sphere at rest: friction mu m g drags its bottom along until the
