@@ -12,8 +12,8 @@ import trimesh
 
 from tuyere.case import load_case
 from tuyere.cli import main
-from tuyere.particles import DEMSystem, ParticleState, Wall, load_state, save_state
-from tuyere.particles.mesh import MeshWall
+from tuyere.particles import DEMSystem, ParticleState, Wall, load_state, pack, save_state
+from tuyere.particles.mesh import MeshWall, winding_number
 
 R, RHO, G = 0.005, 2500.0, 9.81
 
@@ -284,3 +284,20 @@ def test_a_bad_mesh_is_one_line_from_tuyere_check(tmp_path, capsys, bad, message
     assert code == 2, output
     lines = output.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "obstacle" in lines[0], output
+
+
+@pytest.mark.parametrize("shape", ["sphere", "dimer"])
+def test_the_charge_keeps_clear_of_a_mesh_and_out_of_a_closed_one(tmp_path, shape):
+    """A closed box (50 x 50 x 40 mm, in the charge region of the tiny slot, 44.3 mm thick): no particle
+    of the packing touches its faces or lies inside it (the winding number: 1 inside, 0 outside)."""
+    box = trimesh.creation.box(extents=(0.05, 0.05, 0.04))
+    box.apply_translation((0.3, 0.06, 0.022))
+    path = _case_with_mesh(tmp_path, box, closed=True)
+    (mesh,) = DEMSystem.from_case(load_case(path), 1e-5).meshes
+    w = winding_number(np.array([[0.3, 0.06, 0.022], [0.3, 0.2, 0.022]]), mesh.vertices, mesh.triangles)
+    np.testing.assert_allclose(w, (1.0, 0.0), atol=1e-12)
+    state = pack(load_case(path, [f"particles.shape='{shape}'"] if shape != "sphere" else []))
+    lo, hi = np.array([0.275, 0.035, 0.002]), np.array([0.325, 0.085, 0.042])
+    gap = np.linalg.norm(state.position - np.clip(state.position, lo, hi), axis=1)
+    assert np.all(gap >= state.radius * (1 - 1e-9))
+    assert np.any(gap < 3 * state.radius)  # the charge reaches the cube

@@ -15,7 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import math
+
 import numpy as np
+from numba import njit
 
 from tuyere.errors import CaseError
 from tuyere.particles import _kernels
@@ -24,7 +27,8 @@ from tuyere.particles import _kernels
 @dataclass(frozen=True, eq=False)
 class MeshWall:
     """A triangle-mesh wall: ``vertices`` (V, 3) m at t = 0, ``triangles`` (T, 3) vertex indices,
-    friction mu_s and rolling friction mu_r, ``velocity`` u (m/s) of its translation."""
+    friction mu_s and rolling friction mu_r, ``velocity`` u (m/s) of its translation; ``closed``: a
+    watertight surface with outward normals (the packing keeps its inside empty)."""
 
     name: str
     vertices: np.ndarray
@@ -32,6 +36,7 @@ class MeshWall:
     friction: float
     rolling_friction: float = 0.0
     velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    closed: bool = False
 
     @property
     def normals(self) -> np.ndarray:
@@ -49,7 +54,7 @@ class MeshWall:
         if lo is not None:
             check_inside(name, vertices, lo, hi)
         return cls(name, vertices, triangles, float(friction), float(rolling_friction),
-                   tuple(float(x) for x in velocity))
+                   tuple(float(x) for x in velocity), bool(closed))
 
 
 def read_stl(path, *, scale=1.0, closed=False, name="mesh") -> tuple[np.ndarray, np.ndarray]:
@@ -155,3 +160,52 @@ def kernel_mesh(meshes, cell: float) -> _kernels.Mesh:
         speed=float(np.linalg.norm(velocity, axis=1).max()) if len(meshes) else 0.0, origin=origin,
         spacing=spacing, shape=shape, cell_start=cell_start, cell_triangles=cell_triangles, first_cell=first,
         clock=np.zeros(1))
+
+
+@njit(cache=True)
+def winding_number(points, vertices, triangles):
+    """(P,) generalized winding number of a closed surface about each point: 1 inside, 0 outside
+    (outward normals). Sum over the triangles of their solid angle / 4 pi, tan(Omega / 2) =
+    a . (b x c) / (|a||b||c| + (a . b)|c| + (a . c)|b| + (b . c)|a|), a, b, c the corners less the point
+    (Van Oosterom and Strackee 1983)."""
+    out = np.zeros(points.shape[0])
+    for i in range(points.shape[0]):
+        w = 0.0
+        for t in range(triangles.shape[0]):
+            a = vertices[triangles[t, 0]] - points[i]
+            b = vertices[triangles[t, 1]] - points[i]
+            c = vertices[triangles[t, 2]] - points[i]
+            la, lb, lc = np.linalg.norm(a), np.linalg.norm(b), np.linalg.norm(c)
+            det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (
+                b[0] * c[1] - b[1] * c[0])
+            den = la * lb * lc + np.dot(a, b) * lc + np.dot(a, c) * lb + np.dot(b, c) * la
+            w += 2.0 * math.atan2(det, den)
+        out[i] = w / (4.0 * math.pi)
+    return out
+
+
+@njit(cache=True)
+def _touching(points, clear, mesh, lz):
+    """(P,) True where a triangle lies within clear[i] of point i (the triangle grid of `kernel_mesh`)."""
+    out = np.zeros(points.shape[0], np.bool_)
+    none = np.zeros(0, np.int64)
+    for i in range(points.shape[0]):
+        out[i] = _kernels._mesh_row(points[i, 0], points[i, 1], points[i, 2], clear[i], mesh, lz, none,
+                                    np.int64(0), np.int64(0)) > 0
+    return out
+
+
+def clear_of_meshes(meshes, points, clear, period) -> np.ndarray:
+    """(P,) True where a sphere of radius ``clear`` (P,) at each point (P, 3) m touches no mesh and lies
+    in no closed one, the meshes at t = 0 (the packing's test; z periodic with ``period``, m, or None)."""
+    points = np.ascontiguousarray(points, float).reshape(-1, 3)
+    clear = np.ascontiguousarray(np.broadcast_to(clear, points.shape[:1]), float)
+    if not meshes or not len(points):
+        return np.ones(len(points), bool)
+    lz = 1e30 if period is None else float(period)  # no image within reach
+    ok = ~_touching(points, clear, kernel_mesh(meshes, 4 * float(clear.max())), lz)
+    for m in meshes:
+        if m.closed:
+            inside = winding_number(points, np.asarray(m.vertices, float), np.asarray(m.triangles, np.int64)) > 0.5
+            ok &= ~inside
+    return ok

@@ -10,6 +10,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tuyere.errors import CaseError
+from tuyere.particles.mesh import case_meshes, clear_of_meshes
 from tuyere.particles.shapes import case_template
 from tuyere.particles.state import ParticleState
 from tuyere.particles.system import slot_walls
@@ -37,7 +38,7 @@ def _lattice(lz: float, spacing: float):
 def _sites(case: Case, gap: float):
     """Body-centred lattice sites in the charge region, and the jitter
     half-width that keeps spheres at the sites apart and off the walls
-    (and off the front and back walls with ``walls.front_back``)."""
+    (and off the front and back walls with ``walls.front_back``, and the mesh walls)."""
     d, p, t = case.domain, case.particles, case.tuyere
     rmax = p.radius_max
     ax, ay, az = _lattice(d.thickness, 2 * rmax * (1 + gap))
@@ -65,7 +66,14 @@ def _sites(case: Case, gap: float):
         q[:, 2] = 0.5 * d.thickness + dz
         gap_box = np.linalg.norm(q - np.clip(q, lo, hi), axis=1)
         sites = sites[gap_box >= clear]
+    if case.walls.mesh:
+        sites = sites[clear_of_meshes(case_meshes(case), sites, clear, _period(case))]
     return sites, jit
+
+
+def _period(case: Case):
+    """The charge's z period, m (None with front and back walls)."""
+    return None if case.walls.front_back else case.domain.thickness
 
 
 def _charge(case: Case):
@@ -103,9 +111,9 @@ def _sub_spheres(t, x, q, d):
     return x[:, None, :] + np.einsum("mij,sj->msi", rot, t.centres) * d[:, None, None], t.radii[None] * d[:, None]
 
 
-def _clear_of_walls(case: Case, c, r):
+def _clear_of_walls(case: Case, c, r, meshes=()):
     """(M,) True where every sub-sphere (centres c (M, S, 3), radii r (M, S)) lies inside the charge region
-    and clear of the walls and the tuyere."""
+    and clear of the walls, the tuyere and the ``meshes`` (`tuyere.particles.mesh.MeshWall`)."""
     dom, tu = case.domain, case.tuyere
     x, y, z = c[..., 0], c[..., 1], c[..., 2]
     ok = (x >= r) & (x <= dom.length - r) & (y >= r) & (y <= fill_height(case) - r)
@@ -118,6 +126,8 @@ def _clear_of_walls(case: Case, c, r):
         q[..., 2] = 0.5 * dom.thickness + (z - 0.5 * dom.thickness) - dom.thickness * np.round(
             (z - 0.5 * dom.thickness) / dom.thickness)
         ok &= np.linalg.norm(q - np.clip(q, lo, hi), axis=-1) >= r
+    if meshes:
+        ok &= clear_of_meshes(meshes, c.reshape(-1, 3), r.ravel(), _period(case)).reshape(r.shape)
     return ok.all(axis=1)
 
 
@@ -141,6 +151,7 @@ def _random_clumps(case: Case, t):
     periodic = not case.walls.front_back
     box = [3 * dom.length, 3 * top, dom.thickness] if periodic else None
     reach = 2 * float(t.radii.max()) * 2 * p.radius_max  # the largest sub-sphere diameter
+    meshes = case_meshes(case)
     remaining = np.arange(n)
     pos, ori, dia = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
     taken = np.zeros((0, 3))
@@ -155,7 +166,7 @@ def _random_clumps(case: Case, t):
         c, r = _sub_spheres(t, x, q, diameters[idx])
         if periodic:
             c[..., 2] %= dom.thickness
-        inside = np.flatnonzero(_clear_of_walls(case, c, r))  # in the charge region, clear of the walls
+        inside = np.flatnonzero(_clear_of_walls(case, c, r, meshes))  # in the charge region, clear of the walls
         x, q, idx, c, r = x[inside], q[inside], idx[inside], c[inside], r[inside]
         m = len(inside)
         ok = np.ones(m, bool)
@@ -203,8 +214,8 @@ def _random_clumps(case: Case, t):
 
 def pack(case: Case) -> ParticleState:
     """``case.particles.count`` particles at rest, without overlaps, in the slot
-    between the floor and ``settle.fill_height``, clear of the walls and the
-    tuyere.
+    between the floor and ``settle.fill_height``, clear of the walls, the
+    tuyere and the mesh walls (none inside a closed one).
 
     Spheres sit at randomly chosen sites of a body-centred lattice (site
     spacing 2 R_max (1 + g), g the largest of 0.3, 0.2, 0.1, 0.05, 0.02 that
