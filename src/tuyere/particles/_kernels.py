@@ -5,7 +5,8 @@ Arguments: the kernels take the arrays bundled in named tuples (numba passes
 them as structs; each tuple type is one compile signature): `Particles` the
 per-particle arrays, `NeighbourList` the pairs and the walls within reach,
 `Workspace` the scratch of a run, and `System`, the `DEMSystem` in kernel form
-(the pair `ContactLaw`, the `Walls`, the cell `Grid`, gravity, dt). Vectors
+(the pair `ContactLaw`, the `Walls`, the cell `Grid`, gravity, dt, the
+triangle-mesh walls `Mesh`). Vectors
 inside the laws are 3-tuples of floats; `Status` is what `run` and `rebuild`
 report.
 
@@ -15,7 +16,11 @@ a half neighbour list in CSR form -- row i lists the j > i (in the current,
 cell-sorted order) closer than R_i + R_j + skin at the last build:
 ``offsets`` (N+1,) int64, ``neighbours`` (capacity,) int32, ``shear``
 (capacity, 3) the tangential spring of each listed pair (m); wall contacts
-keep their spring per particle and wall in ``wall_shear`` (N, W, 3).
+keep their spring per particle and wall in ``wall_shear`` (N, W, 3); mesh
+walls list the triangles within skin of each particle in a second CSR list
+(``mesh_offsets``, ``mesh_entries``, ``mesh_shear``: a spring per particle and
+triangle), rebuilt with the pairs (`_near_mesh`, `_mesh_contacts`; none and no
+work without meshes).
 
 One contact law for pairs and walls: `contact` takes the overlap, the normal,
 the relative velocity and spin of the two bodies and their reduced quantities
