@@ -250,9 +250,14 @@ def test_a_good_mesh_passes_tuyere_check_and_is_a_wall_of_the_case(tmp_path, cap
     path = _case_with_mesh(tmp_path, _cube(), closed=True, friction=0.3)
     code, output = _check(path, capsys)
     assert code == 0, output
-    system = DEMSystem.from_case(load_case(path), 1e-5)
-    (mesh,) = system.meshes
-    assert mesh.name == "obstacle" and mesh.friction == 0.3 and len(mesh.triangles) == 12
+    case = load_case(path)
+    (mesh,) = DEMSystem.from_case(case, 1e-5).meshes
+    assert mesh.name == "obstacle" and mesh.friction == 0.3 and mesh.closed and len(mesh.triangles) == 12
+    # the file's path is kept absolute: the case written into a run folder finds it from there
+    copy = tmp_path / "run" / "case.toml"
+    copy.parent.mkdir()
+    copy.write_text(case.to_toml())
+    assert load_case(copy).walls.mesh[0].file == str(tmp_path / "m.stl")
 
 
 @pytest.mark.parametrize("bad, message", [
