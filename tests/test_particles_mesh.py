@@ -70,6 +70,22 @@ def test_a_drop_on_a_mesh_floor_rebounds_as_on_a_plane():
         assert np.array_equal(paths[1], paths[0]) or fan
 
 
+def test_a_sphere_sliding_across_triangles_moves_as_on_a_plane():
+    """Launched sliding (0.5 m/s, backspin) across a floor of 5 mm cells (two triangles each), a sphere
+    crosses some twenty shared edges while it slides and then rolls: as on the plane y = 0 to the bit,
+    the face contact being the plane's arithmetic and the spring passed on to the next triangle."""
+    plane = _system([Wall.plane("floor", (0, 0, 0), (0, 1, 0), friction=0.3)])
+    mesh = _system(meshes=[MeshWall("floor", *_sheet(40), friction=0.3)])
+    states = [system.new_state([[0.0531, R - 2e-6, 0.1012]], R, RHO, velocity=[[0.5, 0.0, 0.05]],
+                               angular_velocity=[[0.0, 0.0, 40.0]]) for system in (plane, mesh)]
+    for system, s in zip((plane, mesh), states):
+        system.step(s, 10000)  # 0.1 s: slips for ~0.08 s (0.5 m/s of slip at mu g), then rolls
+    a, b = states
+    assert b.position[0, 0] - 0.0531 > 0.03 and a.builds > 10
+    for name in ("position", "velocity", "angular_velocity"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), (name, getattr(a, name), getattr(b, name))
+
+
 def _incline(theta, n=40, length=0.2):
     """The sheet tilted by theta about z: it falls along +x, normal (sin, cos, 0)."""
     v, t = _sheet(n, length)

@@ -115,7 +115,7 @@ class NeighbourList(NamedTuple):
     mesh_offsets: np.ndarray  # (N + 1,) int64, CSR rows of the near triangles (without meshes: (1,))
     mesh_entries: np.ndarray  # (capacity,) int64, t + T (g + IMAGE_BIAS): triangle t of T, in z image g
     mesh_shear: np.ndarray    # (capacity, 3) m, the spring of each (particle, triangle) contact
-    mesh_feature: np.ndarray  # (capacity, 3) int64, scratch: the feature touched (`_mesh_contacts`)
+    mesh_feature: np.ndarray  # (capacity, 4) int64, scratch: the feature touched, counted (`_mesh_contacts`)
     mesh_built: np.ndarray    # (1,) s, the time of the last build (the moving meshes' drift)
 
 
@@ -1084,6 +1084,10 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     Each near triangle's closest feature (`_triangle_gap`), then the contacts that count
     (`_counted`). only = -1: all meshes, the springs advanced (the step); only = m: mesh m's
     contacts, the springs left as they stand. Returns the force and torque on i (3-tuples).
+
+    A contact that passes to the next triangle (across a shared edge or vertex) keeps its spring: a
+    new contact (a zero spring) takes the spring of the first contact of the row, the same z image, that
+    no longer counts (its spring non-zero: it counted a step ago); the springs of the others are reset.
     """
     entries, feature, shear = nl.mesh_entries, nl.mesh_feature, nl.mesh_shear
     pos, vel, omg = p.position, p.velocity, p.angular_velocity
@@ -1099,18 +1103,28 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
             feature[k, 0] = _APART
         else:
             feature[k, 0], feature[k, 1], feature[k, 2] = kind, f1, f2
+    ntri = mesh.triangles.shape[0]
+    for k in range(lo, hi):
+        feature[k, 3] = feature[k, 0] != _APART and _counted(mesh, entries, feature, k, lo, hi, pos[i, 0],
+                                                             pos[i, 1], pos[i, 2], lz, tol2)
+    if only < 0:
+        for k in range(lo, hi):
+            if feature[k, 3] == 0 or shear[k, 0] != 0.0 or shear[k, 1] != 0.0 or shear[k, 2] != 0.0:
+                continue
+            for k2 in range(lo, hi):
+                if (feature[k2, 3] == 0 and entries[k2] // ntri == entries[k] // ntri
+                        and (shear[k2, 0] != 0.0 or shear[k2, 1] != 0.0 or shear[k2, 2] != 0.0)):
+                    shear[k, 0], shear[k, 1], shear[k, 2] = shear[k2, 0], shear[k2, 1], shear[k2, 2]
+                    shear[k2, 0] = shear[k2, 1] = shear[k2, 2] = 0.0
+                    break
+        for k in range(lo, hi):
+            if feature[k, 3] == 0:
+                shear[k, 0] = shear[k, 1] = shear[k, 2] = 0.0
     fx = fy = fz = tx = ty = tz = 0.0
     for k in range(lo, hi):
-        t = entries[k] % mesh.triangles.shape[0]
+        t = entries[k] % ntri
         m = mesh.owner[t]
-        if only >= 0 and m != only:
-            continue
-        if feature[k, 0] == _APART or not _counted(mesh, entries, feature, k, lo, hi, pos[i, 0], pos[i, 1], pos[i, 2],
-                                                   lz, tol2):
-            if only < 0:
-                shear[k, 0] = 0.0
-                shear[k, 1] = 0.0
-                shear[k, 2] = 0.0
+        if feature[k, 3] == 0 or (only >= 0 and m != only):
             continue
         x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
         d, n, _, _, _ = _triangle_gap(mesh, t, x)

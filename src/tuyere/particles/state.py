@@ -85,8 +85,8 @@ class MeshContacts:
         t + T (g + 2^20): triangle t (of T) within skin of the sphere at the last build, in the z image g.
     shear : ndarray of shape (capacity, 3), m
         The tangential spring of each (particle, triangle) contact.
-    feature : ndarray of shape (capacity, 3), int64
-        Scratch of the force loop: the feature each contact touches.
+    feature : ndarray of shape (capacity, 4), int64
+        Scratch of the force loop: the feature each contact touches, and whether it counts.
     built : ndarray of shape (1,), s
         The time of the last build.
     """
@@ -101,7 +101,7 @@ class MeshContacts:
     def create(cls, n: int, capacity: int) -> MeshContacts:
         """An empty list for n particles."""
         return cls(np.zeros(n + 1, np.int64), np.zeros(capacity, np.int64), np.zeros((capacity, 3)),
-                   np.zeros((capacity, 3), np.int64), np.zeros(1))
+                   np.zeros((capacity, 4), np.int64), np.zeros(1))
 
     def copy(self) -> MeshContacts:
         return MeshContacts(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
@@ -112,7 +112,7 @@ class MeshContacts:
         m = int(self.offsets[-1])
         entries, shear = np.zeros(cap, np.int64), np.zeros((cap, 3))
         entries[:m], shear[:m] = self.entries[:m], self.shear[:m]
-        self.entries, self.shear, self.feature = entries, shear, np.zeros((cap, 3), np.int64)
+        self.entries, self.shear, self.feature = entries, shear, np.zeros((cap, 4), np.int64)
 
 
 @dataclass(eq=False)
