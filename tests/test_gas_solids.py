@@ -216,7 +216,7 @@ def test_bad_geometry_is_one_line_naming_what(solids, inlet, match):
 @pytest.mark.parametrize("sets, match", [
     (['tuyere.shape="round"', "tuyere.diameter=0.01"], "needs tuyere.diameter and tuyere.wall_thickness"),
     (["tuyere.diameter=0.01"], "only tuyere.shape = \"round\" takes diameter"),
-    (['tuyere.shape="round"', "tuyere.diameter=0.016", "tuyere.wall_thickness=0.001"], "does not fit the domain"),
+    (['tuyere.shape="round"', "tuyere.diameter=0.016", "tuyere.wall_thickness=0.001"], "outer diameter: 0.018 m is wider than domain.thickness"),
 ])
 def test_round_tuyere_keys_are_checked(sets, match):
     with pytest.raises(CaseError, match=match):
@@ -235,19 +235,6 @@ def test_round_opening_the_grid_misses_names_gas_cells(capsys):
         main(["check", "cold-model", *[a for s in sets for a in ("--set", s)]])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.startswith("error: gas.cells: ") and err.count("\n") == 1
-
-
-def test_check_accepts_a_round_tuyere_for_the_gas_and_run_refuses_it(tmp_path, capsys):
-    from tuyere.cli import main
-
-    sets = ["--set", 'tuyere.shape="round"', "--set", "tuyere.diameter=0.01", "--set", "tuyere.wall_thickness=0.001"]
-    main(["check", "cold-model", *sets])
-    assert "warning: tuyere.shape = \"round\" is built for the gas only" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as exc:
-        main(["run", "cold-model", *sets, "--out", str(tmp_path / "run"), "--quiet"])
-    err = capsys.readouterr().err
-    assert exc.value.code == 2 and err.startswith("error: tuyere.shape = \"round\"") and err.count("\n") == 1
-    assert not (tmp_path / "run").exists()
 
 
 def test_round_tuyere_reads_its_own_area_where_the_gas_is_not_involved(tmp_path):

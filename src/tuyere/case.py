@@ -50,11 +50,12 @@ class Domain(_Section):
 
 
 class Tuyere(_Section):
-    """Tube through the left wall, the gas leaving its tip: a square box (for the particles and the
-    gas), or for the gas a round pipe (the particles keep the square box: `check_particle_tuyere`)."""
+    """Tube through the left wall, the gas leaving its tip: a square box, or a round pipe (for the gas its
+    wall's cells and the disk at its tip, `GasGrid.from_case`; for the particles a closed cylinder mesh of
+    its outer radius, `tuyere.particles.mesh.round_tuyere`)."""
 
-    shape: Literal["square", "round"] = Field("square", description="the tube: square (side) or, for the gas, "
-                                              "round (diameter, wall_thickness)")
+    shape: Literal["square", "round"] = Field("square", description="the tube: square (side) or round "
+                                              "(diameter, wall_thickness)")
     side: float = Field(0.0886, gt=0, description="square side (y and z), m")
     diameter: float | None = Field(None, gt=0, description="shape = round: inner diameter of the pipe "
                                    "(the opening), m")
@@ -528,10 +529,14 @@ class Case(_Section):
             )
         if t.protrusion >= d.length:
             raise ValueError(f"tuyere.protrusion: {t.protrusion} m lies outside domain.length = {d.length} m")
-        if not (0.5 * t.side < t.axis_height < d.height - 0.5 * t.side):
-            raise ValueError(f"tuyere.axis_height: {t.axis_height} m puts the tuyere outside the domain (height {d.height} m, side {t.side} m)")
-        if t.side > d.thickness:
-            raise ValueError(f"tuyere.side: {t.side} m is wider than domain.thickness = {d.thickness} m")
+        if t.shape == "square":
+            size, name = t.side, "tuyere.side"
+        else:
+            size, name = t.diameter + 2.0 * t.wall_thickness, "the round tuyere's outer diameter"
+        if not (0.5 * size < t.axis_height < d.height - 0.5 * size):
+            raise ValueError(f"tuyere.axis_height: {t.axis_height} m puts the tuyere outside the domain (height {d.height} m, {name} {size:g} m)")
+        if size > d.thickness:
+            raise ValueError(f"{name}: {size:g} m is wider than domain.thickness = {d.thickness} m")
         if t.shape == "round" and not (t.outer_radius < t.axis_height < d.height - t.outer_radius
                                        and 2 * t.outer_radius <= d.thickness):
             raise ValueError(f"tuyere.diameter: the pipe of {t.diameter} m with a {t.wall_thickness} m wall "
@@ -785,30 +790,18 @@ def _read_text(path: Path) -> str:
         raise CaseError(f"{path}: cannot read case file ({err})") from None
 
 
-#: why a round tuyere is the gas's only: `check_case`'s warning and `check_particle_tuyere`'s error
-ROUND_TUYERE_GAS_ONLY = ("tuyere.shape = \"round\" is built for the gas only (GasGrid.from_case: the pipe's "
-                         "cells and the disk inlet at its tip); the particles have no round pipe yet (it comes with "
-                         "the triangle-mesh walls), so runs refuse it")
-
-
-def check_particle_tuyere(case: Case) -> None:
-    """`CaseError` for a tuyere the particles cannot see yet (``tuyere.shape = "round"``)."""
-    if case.tuyere.shape != "square":
-        raise CaseError(ROUND_TUYERE_GAS_ONLY + "; tuyere.shape = \"square\" (side) expected for a run")
-
-
 def check_case(case: Case, *, force: bool = False) -> list[str]:
     """Checks that need more than one key; returns warnings, raises on errors.
 
     A DEM step above `MAX_RAYLEIGH_FRACTION` of the Rayleigh step is an error
-    unless ``force``. A round tuyere is a warning (`ROUND_TUYERE_GAS_ONLY`).
+    unless ``force``.
     """
-    warnings = [ROUND_TUYERE_GAS_ONLY] if case.tuyere.shape == "round" else []
+    warnings = []
     check_memory(case)
-    if case.walls.mesh:
+    if case.walls.mesh or case.tuyere.shape == "round":
         from tuyere.particles.mesh import case_meshes
 
-        case_meshes(case)  # each STL read and checked: one line naming the mesh and the file
+        case_meshes(case)  # each STL read and checked, and a round tuyere's pipe: one line naming the mesh
     dt_r = case.rayleigh_step()
     for key in ("step", "settle_step"):
         dt = getattr(case.dem, key)

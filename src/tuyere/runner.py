@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tuyere.case import Case, check_particle_tuyere
+from tuyere.case import Case
 from tuyere.errors import CaseError, TuyereError, TuyereWarning
 from tuyere.io import rundir
 from tuyere.io.rundir import SETTLE_CHECKPOINT, SETTLED, RunDir, WriteError
@@ -45,14 +45,12 @@ class Interrupted(TuyereError):
 def start_run(case: Case, out: str | Path | None = None, *, mode: str = "settle-only") -> Path:
     """Make the run directory, write the resolved case and a first summary.
 
-    A tuyere the particles cannot see yet (`check_particle_tuyere`), a bed of
-    clumps that cannot fit the slot (`check_particles`) and a blast's gas grid
+    A bed of clumps that cannot fit the slot (`check_particles`) and a blast's gas grid
     that misses the tuyere (`GasGrid.from_case`) fail first, before the
     settle, with no folder made.
     """
     from tuyere.particles.shapes import check_particles
 
-    check_particle_tuyere(case)
     check_particles(case, force=True)  # clumps that fit the slot (the step was checked, or forced, with the case)
     if mode == "blast":
         from tuyere.gas import GasGrid

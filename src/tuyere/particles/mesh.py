@@ -109,14 +109,54 @@ def check_inside(name, vertices, lo, hi) -> None:
 
 def case_meshes(case) -> list[MeshWall]:
     """The ``[[walls.mesh]]`` of a case, read and checked (the domain 0..length, 0..height, 0..thickness);
-    friction and rolling friction default to the walls' (``contact.friction_wall``, ``case.rolling_friction_wall``)."""
+    friction and rolling friction default to the walls' (``contact.friction_wall``, ``case.rolling_friction_wall``).
+    A protruding round tuyere (``tuyere.shape = "round"``) comes last, as `round_tuyere`."""
     d = case.domain
     pick = lambda x, default: default if x is None else x
-    return [MeshWall.from_stl(m.name, m.file, friction=pick(m.friction, case.contact.friction_wall),
-                              rolling_friction=pick(m.rolling_friction, case.rolling_friction_wall),
-                              velocity=m.velocity, scale=m.scale, closed=m.closed, lo=(0.0, 0.0, 0.0),
-                              hi=(d.length, d.height, d.thickness))
-            for m in case.walls.mesh]
+    meshes = [MeshWall.from_stl(m.name, m.file, friction=pick(m.friction, case.contact.friction_wall),
+                                rolling_friction=pick(m.rolling_friction, case.rolling_friction_wall),
+                                velocity=m.velocity, scale=m.scale, closed=m.closed, lo=(0.0, 0.0, 0.0),
+                                hi=(d.length, d.height, d.thickness))
+              for m in case.walls.mesh]
+    t = case.tuyere
+    if t.shape == "round" and t.protrusion > 0:
+        free = "tuyere" in case.walls.stress_free
+        meshes.append(round_tuyere(case, friction=0.0 if free else case.contact.friction_wall,
+                                   rolling_friction=0.0 if free else case.rolling_friction_wall))
+    return meshes
+
+
+#: largest gap between the round tuyere's polygon and its circle, as a fraction of the smallest radius
+TUYERE_SAGITTA = 0.01
+
+
+def round_tuyere(case, *, friction, rolling_friction) -> MeshWall:
+    """The round tuyere as the particles see it: a closed cylinder of the pipe's outer radius
+    R_o = D/2 + wall_thickness along x from the left wall to the tip (the square box's role: the bore is
+    the gas's, its blast keeps the particles out), about (y, z) = (axis_height, thickness / 2).
+
+    The circle is a regular n-gon circumscribed about R_o (its sides touch the circle, so no particle
+    comes closer to the axis than R_o), with n the least for which the corners stand out by at most
+    `TUYERE_SAGITTA` of the smallest particle radius: R_o (1/cos(pi/n) - 1) <= f R_min."""
+    d, t = case.domain, case.tuyere
+    r_out = 0.5 * t.diameter + t.wall_thickness
+    n = 8
+    while r_out * (1.0 / math.cos(math.pi / n) - 1.0) > TUYERE_SAGITTA * case.particles.radius_min:
+        n *= 2
+    rc = r_out / math.cos(math.pi / n)  # the corners' radius
+    phi = 2.0 * math.pi * (np.arange(n) + 0.5) / n
+    ring = np.stack([np.zeros(n), t.axis_height + rc * np.cos(phi), 0.5 * d.thickness + rc * np.sin(phi)], axis=1)
+    tip = ring + (t.protrusion, 0.0, 0.0)
+    centres = np.array([[0.0, t.axis_height, 0.5 * d.thickness], [t.protrusion, t.axis_height, 0.5 * d.thickness]])
+    vertices = np.concatenate([ring, tip, centres])
+    k, k1 = np.arange(n), (np.arange(n) + 1) % n
+    c0, c1 = 2 * n, 2 * n + 1
+    # counter-clockwise seen from outside: the side quads outward, the caps along -x (wall end) and +x (tip)
+    triangles = np.concatenate([np.stack([k, k1, k1 + n], 1), np.stack([k, k1 + n, k + n], 1),
+                                np.stack([np.full(n, c0), k1, k], 1), np.stack([np.full(n, c1), k + n, k1 + n], 1)])
+    check_inside("tuyere", vertices, (0.0, 0.0, 0.0), (d.length, d.height, d.thickness))
+    return MeshWall("tuyere", vertices, triangles.astype(np.int64), float(friction), float(rolling_friction),
+                    closed=True)
 
 
 def kernel_mesh(meshes, cell: float) -> _kernels.Mesh:

@@ -72,7 +72,7 @@ class Wall:
 
 def slot_walls(case) -> list[Wall]:
     """The walls of a case's slot (`DEMSystem.from_case`): left, right, floor,
-    front and back with ``walls.front_back``, and the tuyere box when it protrudes.
+    front and back with ``walls.front_back``, and the square tuyere's box when it protrudes.
     Walls in ``walls.stress_free`` get zero sliding and rolling friction."""
     d, t, c = case.domain, case.tuyere, case.contact
     free = set(case.walls.stress_free)
@@ -87,7 +87,7 @@ def slot_walls(case) -> list[Wall]:
         walls += [Wall.plane("front", (0, 0, 0), (0, 0, 1), friction=mu("front"), rolling_friction=mur("front")),
                   Wall.plane("back", (0, 0, d.thickness), (0, 0, -1), friction=mu("back"),
                              rolling_friction=mur("back"))]
-    if t.protrusion > 0:
+    if t.protrusion > 0 and t.shape == "square":  # a round one is a mesh (`tuyere.particles.mesh.round_tuyere`)
         zc = 0.5 * d.thickness
         walls.append(Wall.box("tuyere", (-d.length, t.axis_height - t.side / 2, zc - t.side / 2),
                               (t.protrusion, t.axis_height + t.side / 2, zc + t.side / 2),

@@ -1,0 +1,79 @@
+"""The round tuyere for the particles (`tuyere.particles.mesh.round_tuyere`): a closed cylinder of the pipe's
+outer radius, a sphere resting on it carries its weight once, and the `cold-model-round` preset checks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from tuyere.case import load_case
+from tuyere.cli import main
+from tuyere.particles import DEMSystem
+from tuyere.particles.mesh import TUYERE_SAGITTA, case_meshes
+
+
+def _pipe(case):
+    meshes = case_meshes(case)
+    assert [m.name for m in meshes] == ["tuyere"]
+    return meshes[0]
+
+
+def test_the_round_tuyere_is_a_closed_cylinder_of_the_pipes_outer_radius():
+    """Watertight with outward normals and the volume of a polygonal prism; its faces touch the circle of
+    R_o = D/2 + t (circumscribed: no particle centre closer to the axis than R_o + R) and its corners stand
+    out by at most TUYERE_SAGITTA of the smallest radius."""
+    case = load_case("cold-model-round")
+    t, d = case.tuyere, case.domain
+    pipe = _pipe(case)
+    mesh = trimesh.Trimesh(pipe.vertices, pipe.triangles, process=False)
+    assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0 and pipe.closed
+    r_out = 0.5 * t.diameter + t.wall_thickness
+    assert r_out == pytest.approx(0.006)
+    axis = np.array([0.0, t.axis_height, 0.5 * d.thickness])
+    side = np.abs(pipe.normals[:, 0]) < 0.5
+    centre = pipe.vertices[pipe.triangles].mean(axis=1)
+    # a side face's plane lies at distance R_o from the axis: n . (x - axis) = R_o
+    reach = np.einsum("ij,ij->i", pipe.normals[side], pipe.vertices[pipe.triangles[side, 0]] - axis)
+    np.testing.assert_allclose(reach, r_out, rtol=1e-12)
+    assert np.all(np.einsum("ij,ij->i", pipe.normals[side], (centre - axis)[side]) > 0)  # outward
+    corner = np.hypot(*(pipe.vertices[:, 1:] - axis[1:]).T)
+    assert corner.max() - r_out <= TUYERE_SAGITTA * case.particles.radius_min
+    assert pipe.vertices[:, 0].min() == 0.0 and pipe.vertices[:, 0].max() == pytest.approx(t.protrusion)
+    n = side.sum() // 2
+    assert mesh.volume == pytest.approx(n * r_out**2 * math.tan(math.pi / n) * t.protrusion, rel=1e-12)
+
+
+def test_a_sphere_resting_on_the_round_tuyere_carries_its_weight_once():
+    """A 3.5 mm bead dropped on the top of the pipe comes to rest on its top face: the tuyere's load is m g
+    (to 1e-3, the damped rebounds gone after 50 ms at e = 0.5) and its centre stands at
+    y = axis + R_o + R - delta with delta a single Hertz contact's (m g = 4/3 E* sqrt(R) delta^1.5)."""
+    case = load_case("cold-model-round", ["contact.restitution=0.5"])
+    t = case.tuyere
+    system = DEMSystem.from_case(case, case.dem.step)
+    R, rho = 0.00175, case.particles.density
+    r_out = 0.5 * t.diameter + t.wall_thickness
+    top = t.axis_height + r_out
+    s = system.new_state([[0.5 * t.protrusion, top + R + 2e-4, 0.5 * case.domain.thickness]], R, rho)
+    system.step(s, int(0.05 / case.dem.step))
+    m, g = s.mass[0], 9.81
+    load = system.wall_forces(s)["tuyere"]
+    assert load[1] == pytest.approx(-m * g, rel=1e-3) and abs(load[0]) < 1e-3 * m * g
+    young = lambda sec: 2.0 * sec.shear_modulus * (1.0 + sec.poisson_ratio)
+    e_star = 1.0 / ((1 - case.particles.poisson_ratio**2) / young(case.particles)
+                    + (1 - case.walls.poisson_ratio**2) / young(case.walls))
+    delta = (m * g / (4.0 / 3.0 * e_star * math.sqrt(R))) ** (2.0 / 3.0)
+    assert s.position[0, 1] == pytest.approx(top + R - delta, abs=0.05 * delta)
+
+
+def test_cold_model_round_checks_and_a_pipe_too_wide_is_one_line(capsys):
+    main(["check", "cold-model-round"])
+    out = capsys.readouterr().out
+    assert "valid" in out and "warning" not in out
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "cold-model-round", "--set", "tuyere.wall_thickness=0.005"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "outer diameter: 0.02 m is wider than domain.thickness" in err
+    assert err.count("\n") == 1
