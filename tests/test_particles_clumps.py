@@ -9,6 +9,10 @@ one-sphere clump with a sphere, and the reproducibility contracts (thread count,
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -141,16 +145,28 @@ def test_a_one_sphere_clump_moves_as_a_sphere():
     assert rising  # it did bounce on the floor
 
 
-def test_spheres_and_clumps_share_one_compiled_force_kernel():
+_SIGNATURES = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import test_particles_clumps as t
+from tuyere.particles import _kernels
+t.test_a_one_sphere_clump_moves_as_a_sphere()
+for kernel in (_kernels._pair_chunk, _kernels._total_range, _kernels._kick_drift_range, _kernels.forces,
+               _kernels.particle_chunks, _kernels._transfer_range, _kernels._near_walls_range):
+    print(kernel.__name__, len(kernel.signatures))
+"""
+
+
+def test_spheres_and_clumps_share_one_compiled_force_kernel(tmp_path):
     """A prange index (unsigned in the gufunc, signed where numba first types the loop) or a literal
     argument compiled the pair loop and the force kernels once more each; after sphere and clump steps
-    each has one signature."""
-    from tuyere.particles import _kernels
-
-    test_a_one_sphere_clump_moves_as_a_sphere()
-    for kernel in (_kernels._pair_chunk, _kernels._total_range, _kernels._kick_drift_range, _kernels.forces,
-                   _kernels.particle_chunks, _kernels._transfer_range, _kernels._near_walls_range):
-        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+    each has one signature. In a fresh process with an empty numba cache: a kernel loaded from the cache
+    lists no signature of the functions it calls."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    out = subprocess.run([sys.executable, "-c", _SIGNATURES, str(Path(__file__).parent)], env=env,
+                         capture_output=True, text=True, check=True).stdout.split()
+    counts = dict(zip(out[::2], map(int, out[1::2])))
+    assert len(counts) == 7 and all(n == 1 for n in counts.values()), counts
 
 
 def _bed(system, n_side=4, seed=0):
