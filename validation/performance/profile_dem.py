@@ -67,7 +67,7 @@ def profile(case_name: str = "paper-slot", calls: int = 200, bed_file: str | Non
         _kernels.forces(p, nl, work, sk, dt, 2)
 
     def rebuild():
-        _kernels.rebuild(p, nl, sk.walls, sk.grid)
+        _kernels.rebuild(p, nl, sk.walls, sk.grid, sk.mesh)
         _kernels.inverses(p, work)
 
     pair()
