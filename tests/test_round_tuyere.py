@@ -16,7 +16,7 @@ from tuyere.particles.mesh import TUYERE_SAGITTA, case_meshes
 
 
 def _pipe(case):
-    meshes = case_meshes(case)
+    meshes = case_meshes(case, "blast")
     assert [m.name for m in meshes] == ["tuyere"]
     return meshes[0]
 

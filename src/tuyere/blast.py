@@ -10,6 +10,10 @@ naming G and the SHA-256 of each file (written last, atomically), so that a
 kill at any moment leaves a consistent set and a damaged file is refused on
 resume. A resumed run is the run that was not stopped, bit for bit.
 
+The blast's mesh walls are the case's of ``during`` "always" or "blast": where they differ from the
+settle's (a plug removed at the blast's start), the settled bed's near-triangle list and its springs
+are dropped before the first step (`DEMSystem.drop_mesh_contacts`); a resume keeps the blast's own.
+
 With the case's ``[flow]``, a flow event (`tuyere.particles.flow`: the discharge, then the feed) follows
 every ``flow.every``-th coupling step; the checkpoint carries its counters (``checkpoint.json``'s ``flow``)
 and the summary its accounting.
@@ -32,6 +36,7 @@ from tuyere.io import rundir
 from tuyere.io.rundir import RunDir
 from tuyere.io.snapshots import snapshot_path, write_particle_snapshot
 from tuyere.particles import load_state, save_state
+from tuyere.particles.mesh import stages_differ
 from tuyere.progress import SimProgress
 
 
@@ -180,6 +185,8 @@ class BlastRun:
             else:
                 self.flow.counters = FlowCounters(**self.meta["flow"])
         if gas is None:
+            if stages_differ(case):  # the settled bed's near-triangle list names the settle's triangles
+                self.stepper.dem.drop_mesh_contacts(particles)
             gas = self.stepper.initial_gas(particles)
             self.write_frame(particles, gas)
             self.checkpoint(particles, gas)

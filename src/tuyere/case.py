@@ -160,6 +160,9 @@ class MeshWall(_Section):
     velocity: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="u of its translation, m/s: the "
                                                  "vertices at x + u t")
     closed: bool = Field(False, description="a closed surface: must be watertight with outward normals")
+    during: Literal["always", "settle", "blast"] = Field(
+        "always", description="the stages the mesh is a wall in: always, the settle only (a plug the blast opens: "
+                              "the packing and the settle see it, the blast does not) or the blast only")
 
 
 class Walls(_Section):
@@ -258,6 +261,8 @@ class Settle(_Section):
     """
 
     fill_height: float | None = Field(None, gt=0, description="top of the insertion region, m; default the domain height")
+    fill_bottom: float = Field(0.0, ge=0, description="bottom of the insertion region, m (e.g. a bin's floor mesh "
+                                                      "above the slot's floor)")
     kinetic_energy_threshold: float = Field(1.0e-6, gt=0, description="settled when mean KE per particle < this, J")
     max_time: float = Field(6.0, gt=0, description="give up settling after this simulated time, s")
     check_interval: float = Field(0.05, gt=0, description="simulated time between settled checks, s")
@@ -380,6 +385,8 @@ class Morphology(_Section):
         "projection", description="rendered camera: every layer seen from +z, or the front-wall slab only")
     slab: float | None = Field(None, gt=0, description="front camera: spheres with centre 0 <= z <= slab, m "
                                "(default one largest diameter)")
+    measure: bool = Field(True, description="measure the void after the blast (false: a case with no raceway, "
+                                            "e.g. a bin that discharges; the void's figures are then absent)")
     plateau_window: float = Field(0.5, gt=0, le=1, description="with blast.schedule: the last part of each "
                                   "plateau its void is measured over, a fraction of its duration (0.5: its second half)")
 
@@ -460,6 +467,9 @@ class Flow(_Section):
     or both, acting at flow events every ``every`` coupling steps."""
 
     every: int = Field(1, ge=1, description="coupling steps between flow events")
+    rate_window: tuple[float, float] | None = Field(
+        None, description="[t0, t1] s of the blast over which summary.json's discharge_rate_kg_s is fitted "
+                          "(the bed's mass, a straight line; default the whole blast)")
     discharge: Discharge | None = None
     feed: Feed | None = None
 
@@ -467,6 +477,8 @@ class Flow(_Section):
     def _something(self):
         if self.discharge is None and self.feed is None:
             raise ValueError("give flow.discharge, flow.feed or both (a [flow] with neither does nothing)")
+        if self.rate_window is not None and not 0 <= self.rate_window[0] < self.rate_window[1]:
+            raise ValueError(f"rate_window: [t0, t1] with 0 <= t0 < t1 s expected, got {list(self.rate_window)}")
         return self
 
 
@@ -544,6 +556,9 @@ class Case(_Section):
                              f"y = {t.axis_height} m, z = thickness/2 (height {d.height} m, thickness {d.thickness} m)")
         if self.settle.fill_height is not None and self.settle.fill_height > d.height:
             raise ValueError(f"settle.fill_height: {self.settle.fill_height} m is above domain.height = {d.height} m")
+        if self.settle.fill_bottom >= (self.settle.fill_height or d.height):
+            raise ValueError(f"settle.fill_bottom: {self.settle.fill_bottom} m is not below the top of the insertion "
+                             f"region, {self.settle.fill_height or d.height} m")
         w0, w1 = self.morphology.window
         if w1 <= w0:
             raise ValueError(f"morphology.window: t0 < t1 expected, got {[w0, w1]}")
@@ -553,7 +568,7 @@ class Case(_Section):
         if self.time.end < self.time.frame_interval:
             raise ValueError(f"time.end: {self.time.end:g} s is shorter than one frame interval "
                              f"(time.frame_interval = {self.time.frame_interval:g} s)")
-        if w0 < 0 or w1 > self.time.end:
+        if self.morphology.measure and (w0 < 0 or w1 > self.time.end):
             raise ValueError(f"morphology.window: {[w0, w1]} s lies outside the blast [0, time.end = {self.time.end:g}] s")
         x0, x1, y0, y1 = self.morphology.view
         if not (x0 < x1 and y0 < y1):
@@ -775,7 +790,8 @@ def read_case_dict(spec: str | Path) -> tuple[dict, str]:
     if not data:
         raise CaseError(f"{source}: an empty case file; a case with its sections expected "
                         "(`tuyere cases show paper-slot` prints one to edit)")
-    folder = path.parent if spec.endswith(".toml") or path.is_file() else Path.cwd()
+    # a file's meshes from its folder, a preset's from the package's presets folder (package data)
+    folder = path.parent if spec.endswith(".toml") or path.is_file() else Path(str(resources.files("tuyere.presets")))
     meshes = data.get("walls", {}).get("mesh", []) if isinstance(data.get("walls"), dict) else []
     for m in meshes if isinstance(meshes, list) else []:
         if isinstance(m, dict) and isinstance(m.get("file"), str):
@@ -801,7 +817,8 @@ def check_case(case: Case, *, force: bool = False) -> list[str]:
     if case.walls.mesh or case.tuyere.shape == "round":
         from tuyere.particles.mesh import case_meshes
 
-        case_meshes(case)  # each STL read and checked, and a round tuyere's pipe: one line naming the mesh
+        for stage in ("settle", "blast"):  # each STL read and checked, and a round tuyere's pipe: one line naming the mesh
+            case_meshes(case, stage)
     dt_r = case.rayleigh_step()
     for key in ("step", "settle_step"):
         dt = getattr(case.dem, key)
@@ -812,7 +829,7 @@ def check_case(case: Case, *, force: bool = False) -> list[str]:
             if not force:
                 raise CaseError(msg + " (--force to run anyway)")
             warnings.append(msg)
-    if case.blast.schedule is not None:
+    if case.blast.schedule is not None and case.morphology.measure:
         (w0, w1), eps = case.morphology.window, 1e-9 * max(1.0, case.time.end)
         if not any(p.start - eps <= w0 and w1 <= p.end + eps for p in case.plateaus()):
             warnings.append(f"morphology.window: {w0:g}-{w1:g} s spans a change of the blast (blast.schedule): the "
@@ -863,6 +880,11 @@ def load_case(spec: str | Path, overrides: list[str] = (), *, force: bool = Fals
 def fill_height(case: Case) -> float:
     """Top of the insertion region, m."""
     return case.settle.fill_height or case.domain.height
+
+
+def fill_bottom(case: Case) -> float:
+    """Bottom of the insertion region, m."""
+    return case.settle.fill_bottom
 
 
 def bed_volume_estimate(case: Case, solid_fraction: float = 0.6) -> float:

@@ -343,7 +343,7 @@ def extend(run_dir: Path, case: Case, summary: dict, overrides: list[str]) -> Ca
 
 def summary_line(summary: dict) -> str:
     keys = ("particles", "bed_height_m", "solid_fraction_bulk", "mean_coordination", "settle_sim_time_s",
-            "simulated_s", "bed_pressure_drop_final_pa", "wall_time_s")
+            "simulated_s", "bed_pressure_drop_final_pa", "discharge_rate_kg_s", "wall_time_s")
     return ", ".join(f"{k} = {summary[k]:.4g}" if isinstance(summary[k], float) else f"{k} = {summary[k]}"
                      for k in keys if k in summary)
 
@@ -446,6 +446,11 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
         if not isinstance(err, WriteError):
             rundir.update_summary(run_dir, stage="failed", error=str(err))
         raise
+    if "flow" in fields:
+        from tuyere.particles.flow import discharge_rate
+
+        f = fields["flow"]
+        fields["discharge_rate_kg_s"] = discharge_rate(f["frames"], f["initial_kg"], case.flow.rate_window)
     rundir.update_summary(run_dir, stage="blasted", **fields)
     rundir.log(run_dir, f"blast done: {fields['simulated_s']:.3f} s simulated in {fields['blast_wall_time_s']:.1f} s")
     if "flow" in fields:
@@ -453,16 +458,21 @@ def _blast(case: Case, run_dir: Path, settled_path, *, resume: bool, quiet: bool
         rundir.log(run_dir, f"flow: {f['initial']} particles ({f['initial_kg']:.6g} kg) + fed {f['fed']} "
                             f"({f['fed_kg']:.6g} kg) - discharged {f['discharged']} ({f['discharged_kg']:.6g} kg) = "
                             f"{f['current']} ({f['current_kg']:.6g} kg; balance {f['balance_kg']:.3g} kg)")
+        if fields["discharge_rate_kg_s"] is not None:
+            rundir.log(run_dir, f"discharge rate {fields['discharge_rate_kg_s']:.4g} kg/s")
     strip = frame_strip(run_dir / "frames.png", run_dir, case)
-    res, _ = morph_run(run_dir)
-    if case.blast.schedule is not None:
-        morph_plateaus(run_dir)
     from tuyere.demo import raceway_closure
     from tuyere.fieldmaps import write_fields
     from tuyere.history import write_history
 
-    if "50" in res.voids:
-        rundir.update_summary(run_dir, closure=raceway_closure(run_dir, void=res.voids["50"]))
+    if case.morphology.measure:
+        res, _ = morph_run(run_dir)
+        if case.blast.schedule is not None:
+            morph_plateaus(run_dir)
+        if "50" in res.voids:
+            rundir.update_summary(run_dir, closure=raceway_closure(run_dir, void=res.voids["50"]))
+    else:
+        rundir.log(run_dir, "no void measured (morphology.measure = false)")
     history = write_history(run_dir, case)
     maps = _or_warn("no field maps", write_fields, run_dir, case) or []
     if movie:

@@ -87,7 +87,7 @@ class CoupledStepper:
 
     def __init__(self, case, *, on_diverge=None, grid=None, body_shape=None):
         self.case = case
-        self.dem = DEMSystem.from_case(case, case.dem.step)
+        self.dem = DEMSystem.from_case(case, case.dem.step, "blast")
         self.grid = GasGrid.from_case(case) if grid is None else grid
         self.gas = GasSolver(self.grid, case, on_diverge=on_diverge)
         self.cells = CellGeometry(np.array(self.grid.origin, float), np.array(self.grid.spacing, float),

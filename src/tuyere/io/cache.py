@@ -47,6 +47,11 @@ def settled_bed_key(case) -> str:
     if case.tuyere.shape == "square":  # the round tuyere's keys: a square tuyere's bed keeps the key it had
         for key in ("shape", "diameter", "wall_thickness"):
             del picked["tuyere"][key]
+    if not case.settle.fill_bottom:  # keys a case without them kept
+        del picked["settle"]["fill_bottom"]
+    for m in picked["walls"]["mesh"]:
+        if m["during"] == "always":
+            del m["during"]
     picked["settle_step"] = case.dem.settle_step
     picked["skin"] = case.dem.skin
     picked["packing_version"] = packing_version()

@@ -275,3 +275,15 @@ def _wall_gap(wall, x) -> float:
     if wall.kind == "plane":
         return float((x - a) @ b)
     return float(np.linalg.norm(x - np.clip(x, a, b)))
+
+
+def discharge_rate(frames, initial_kg: float, window=None) -> float | None:
+    """The discharge rate W = -dM/dt, kg/s: the slope of a least-squares line through the bed's mass
+    M(t) = initial + fed - discharged (kg) at the frames ``[t s, N, fed kg, discharged kg]`` (`BlastRun`'s
+    ``flow_frames``) with t in ``window`` [t0, t1] s (default all); None with fewer than 3 frames in it."""
+    f = np.asarray(frames, float).reshape(-1, 4)
+    if window is not None:
+        f = f[(f[:, 0] >= window[0]) & (f[:, 0] <= window[1])]
+    if len(f) < 3:
+        return None
+    return float(-np.polyfit(f[:, 0], initial_kg + f[:, 2] - f[:, 3], 1)[0])

@@ -107,23 +107,37 @@ def check_inside(name, vertices, lo, hi) -> None:
                         f"{lo.tolist()} .. {hi.tolist()} m)")
 
 
-def case_meshes(case) -> list[MeshWall]:
-    """The ``[[walls.mesh]]`` of a case, read and checked (the domain 0..length, 0..height, 0..thickness);
-    friction and rolling friction default to the walls' (``contact.friction_wall``, ``case.rolling_friction_wall``).
-    A protruding round tuyere (``tuyere.shape = "round"``) comes last, as `round_tuyere`."""
+STAGES = ("settle", "blast")
+
+
+def case_meshes(case, stage: str) -> list[MeshWall]:
+    """The ``[[walls.mesh]]`` of a case that are walls in ``stage`` ("settle": the packing and the settle;
+    "blast"), those of ``during = "always"`` or ``stage``, in the case's order, read and checked (the domain
+    0..length, 0..height, 0..thickness); friction and rolling friction default to the walls'
+    (``contact.friction_wall``, ``case.rolling_friction_wall``). A protruding round tuyere
+    (``tuyere.shape = "round"``) comes last, as `round_tuyere`."""
+    if stage not in STAGES:
+        raise ValueError(f"stage: one of {STAGES} expected, got {stage!r}")
     d = case.domain
     pick = lambda x, default: default if x is None else x
     meshes = [MeshWall.from_stl(m.name, m.file, friction=pick(m.friction, case.contact.friction_wall),
                                 rolling_friction=pick(m.rolling_friction, case.rolling_friction_wall),
                                 velocity=m.velocity, scale=m.scale, closed=m.closed, lo=(0.0, 0.0, 0.0),
                                 hi=(d.length, d.height, d.thickness))
-              for m in case.walls.mesh]
+              for m in case.walls.mesh if m.during in ("always", stage)]
     t = case.tuyere
     if t.shape == "round" and t.protrusion > 0:
         free = "tuyere" in case.walls.stress_free
         meshes.append(round_tuyere(case, friction=0.0 if free else case.contact.friction_wall,
                                    rolling_friction=0.0 if free else case.rolling_friction_wall))
     return meshes
+
+
+def stages_differ(case) -> bool:
+    """Whether the settle's mesh walls and the blast's differ (a mesh of ``during`` "settle" or "blast"):
+    the settled bed's near-triangle list then names the settle's triangles and must be dropped at the blast's
+    start (`tuyere.particles.system.DEMSystem.drop_mesh_contacts`)."""
+    return any(m.during != "always" for m in case.walls.mesh)
 
 
 #: largest gap between the round tuyere's polygon and its circle, as a fraction of the smallest radius

@@ -26,6 +26,13 @@ def fill_height(case: Case) -> float:
     return fill_height(case)
 
 
+def fill_bottom(case: Case) -> float:
+    """Bottom of the charge region, m (`tuyere.case.fill_bottom`)."""
+    from tuyere.case import fill_bottom
+
+    return fill_bottom(case)
+
+
 def _lattice(lz: float, spacing: float):
     """Cell sides (ax, ay, az) of a body-centred lattice whose sites are at
     least ``spacing`` apart, with az tiling the periodic thickness."""
@@ -49,7 +56,7 @@ def _sites(case: Case, gap: float):
     out = []
     for off in (0.0, 0.5):
         xs = np.arange(clear + off * ax, d.length - clear + 1e-12, ax)
-        ys = np.arange(clear + off * ay, top - clear + 1e-12, ay)
+        ys = np.arange(fill_bottom(case) + clear + off * ay, top - clear + 1e-12, ay)
         if case.walls.front_back:  # clear of the front and back walls too
             zs = np.arange(clear + off * az, d.thickness - clear + 1e-12, az)
         else:
@@ -67,7 +74,7 @@ def _sites(case: Case, gap: float):
         gap_box = np.linalg.norm(q - np.clip(q, lo, hi), axis=1)
         sites = sites[gap_box >= clear]
     if case.walls.mesh:
-        sites = sites[clear_of_meshes(case_meshes(case), sites, clear, _period(case))]
+        sites = sites[clear_of_meshes(case_meshes(case, "settle"), sites, clear, _period(case))]
     return sites, jit
 
 
@@ -116,7 +123,7 @@ def _clear_of_walls(case: Case, c, r, meshes=()):
     and clear of the walls, the tuyere and the ``meshes`` (`tuyere.particles.mesh.MeshWall`)."""
     dom, tu = case.domain, case.tuyere
     x, y, z = c[..., 0], c[..., 1], c[..., 2]
-    ok = (x >= r) & (x <= dom.length - r) & (y >= r) & (y <= fill_height(case) - r)
+    ok = (x >= r) & (x <= dom.length - r) & (y >= fill_bottom(case) + r) & (y <= fill_height(case) - r)
     if case.walls.front_back:
         ok &= (z >= r) & (z <= dom.thickness - r)
     if tu.protrusion > 0:
@@ -151,7 +158,7 @@ def _random_clumps(case: Case, t):
     periodic = not case.walls.front_back
     box = [3 * dom.length, 3 * top, dom.thickness] if periodic else None
     reach = 2 * float(t.radii.max()) * 2 * p.radius_max  # the largest sub-sphere diameter
-    meshes = case_meshes(case)
+    meshes = case_meshes(case, "settle")
     remaining = np.arange(n)
     pos, ori, dia = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
     taken = np.zeros((0, 3))
@@ -159,7 +166,7 @@ def _random_clumps(case: Case, t):
     placed, empty = 0, 0
     while empty < EMPTY_ROUNDS:
         m = max(CANDIDATES_PER_CLUMP * len(remaining), MIN_CANDIDATES)
-        x = rng.uniform([0.0, 0.0, 0.0], [dom.length, top, dom.thickness], (m, 3))
+        x = rng.uniform([0.0, fill_bottom(case), 0.0], [dom.length, top, dom.thickness], (m, 3))
         q = rng.normal(size=(m, 4))
         q /= np.linalg.norm(q, axis=1)[:, None]
         idx = remaining[np.arange(m) % len(remaining)]

@@ -228,7 +228,7 @@ class DEMSystem:
         )
 
     @classmethod
-    def from_case(cls, case, dt: float) -> DEMSystem:
+    def from_case(cls, case, dt: float, stage: str = "settle") -> DEMSystem:
         """The slot of a case: walls left (x = 0), right (x = length) and floor
         (y = 0), top open; the tuyere box x 0..protrusion, y axis +- side/2,
         z centre +- side/2; periodic z, or with ``walls.front_back`` walls
@@ -240,7 +240,8 @@ class DEMSystem:
         friction; the others ``contact.friction_wall`` and
         ``case.rolling_friction_wall``. The cohesion is ``contact.cohesion``'s
         (with its ``_wall`` parameter on every wall). The ``[[walls.mesh]]``
-        STL files are read and checked (`tuyere.particles.mesh.case_meshes`).
+        STL files are read and checked (`tuyere.particles.mesh.case_meshes`);
+        ``stage`` ("settle" or "blast") picks those that are walls in it.
         """
         from tuyere.particles.shapes import case_template, sub_sphere_radius_max
 
@@ -260,7 +261,7 @@ class DEMSystem:
             skin=case.dem.skin, rolling_spin=c.rolling_spin, cohesion=c.cohesion,
             cohesion_energy_density=c.cohesion_energy_density,
             cohesion_energy_density_wall=c.cohesion_energy_density_wall, surface_energy=c.surface_energy,
-            surface_energy_wall=c.surface_energy_wall, meshes=case_meshes(case),
+            surface_energy_wall=c.surface_energy_wall, meshes=case_meshes(case, stage),
         )
 
     # ------------------------------------------------------------ the kernels' arguments
@@ -381,6 +382,15 @@ class DEMSystem:
         if self.meshes and (state.mesh_contacts is None or state.mesh_contacts.offsets.shape[0] != state.count + 1):
             state.mesh_contacts = MeshContacts.create(state.count, 4 * state.count + 16)
             state.list_built = False
+
+    def drop_mesh_contacts(self, state: ParticleState) -> None:
+        """Forget the state's near-triangle list and its springs (kept on particle contacts and plane walls):
+        a state from a system of other meshes (the settle's, with a plug the blast removes) names triangles
+        by their index in that system's meshes. The next step builds the list of this system's meshes,
+        its springs from zero."""
+        state.mesh_contacts = None
+        state.list_built = False
+        self._check(state)
 
     def wall_forces(self, state: ParticleState) -> dict[str, np.ndarray]:
         """The force the particles put on each wall and mesh wall, N (3,) by name: the same contact
