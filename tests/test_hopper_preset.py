@@ -23,7 +23,7 @@ def _case(*extra):
 
 def test_hopper_is_valid(capsys):
     main(["check", "hopper"])
-    assert "hopper: valid (10000 particles" in capsys.readouterr().out
+    assert "hopper: valid (16000 particles" in capsys.readouterr().out
 
 
 def test_the_preset_finds_its_stl_files_from_any_folder(tmp_path, monkeypatch):

@@ -61,6 +61,8 @@ def _interval(s: dict, key: str) -> str:
 
 
 def _section_void(s: dict) -> str:
+    if "void_frames" not in s and s.get("stage") == "done":
+        return '<h2>The void</h2><p class="na">no void measured (morphology.measure = false)</p>'
     if "void_frames" not in s:
         return '<h2>The void</h2><p class="na">no morphology yet (the run has not finished its blast)</p>'
     rows = [[H.esc(name), _num(s.get(f"void_{key}_p50")), _interval(s, f"void_{key}")]
