@@ -1,7 +1,10 @@
 """The `hopper` preset (issue 27): a bin that settles on a plugged plate and discharges through its orifice
 when the blast opens the plug (``[[walls.mesh]]`` ``during``), on a small bed of 800 beads."""
 
+import fnmatch
 import json
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,6 +36,11 @@ def test_the_preset_finds_its_stl_files_from_any_folder(tmp_path, monkeypatch):
     assert [m.name for m in case_meshes(case, "settle")] == ["plate", "plug"]
     assert [m.name for m in case_meshes(case, "blast")] == ["plate"]
     assert stages_differ(case) and not stages_differ(load_case("cold-model-round"))
+    root = Path(__file__).resolve().parents[1]
+    globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["tuyere"]
+    for m in case.walls.mesh:  # in the package data a wheel ships
+        rel = Path(m.file).relative_to(root / "src" / "tuyere").as_posix()
+        assert any(fnmatch.fnmatch(rel, g) for g in globs), rel
 
 
 @pytest.fixture(scope="module")
@@ -157,8 +165,13 @@ def test_a_resumed_hopper_blast_is_bit_for_bit(blasts):
     assert s["flow"] == w["flow"] and s["discharge_rate_kg_s"] == w["discharge_rate_kg_s"]
 
 
-def test_a_bad_during_is_one_line_exit_2(capsys):
+@pytest.mark.parametrize("extra, words", [
+    (["walls.mesh=[{name = \"p\", file = \"x.stl\", during = \"fill\"}]"], "during"),
+    (["settle.fill_bottom=0.17"], "settle.fill_bottom: 0.17 m is not below"),
+    (["flow.rate_window=[0.5, 0.2]"], "rate_window"),
+])
+def test_bad_hopper_keys_are_one_line_exit_2(extra, words, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["check", "hopper", "--set", "walls.mesh=[{name = \"p\", file = \"x.stl\", during = \"fill\"}]"])
+        main(["check", "hopper", *[a for o in extra for a in ("--set", o)]])
     err = capsys.readouterr().err
-    assert exc.value.code == 2 and "during" in err and len(err.strip().splitlines()) == 1
+    assert exc.value.code == 2 and words in err and len(err.strip().splitlines()) == 1
