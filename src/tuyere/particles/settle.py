@@ -195,8 +195,9 @@ def bed_statistics(state: ParticleState, case: Case) -> dict:
     solid_fraction_bulk
         Exact sphere volume inside a box / box volume; the box spans
         x in [2d, length - 2d], the whole (periodic) thickness, and y from
-        2d above the floor and the tuyere's top to 2d below the level under
-        which 99 % of the particle volume lies (d the mean diameter).
+        2d above the floor (``settle.fill_bottom`` above the slot's: a bin's
+        plate) and the tuyere's top to 2d below the level under which 99 %
+        of the particle volume lies (d the mean diameter).
     mean_coordination
         Particle-particle contacts (overlap > 0) per particle, 2 N_c / N (of
         clumps: the clumps each touches, however many sub-spheres touch).
@@ -212,11 +213,12 @@ def bed_statistics(state: ParticleState, case: Case) -> dict:
     order = np.argsort(c[:, 1])
     h99 = float(c[order, 1][np.searchsorted(np.cumsum(vol[order]), 0.99 * vol.sum())])
     t = case.tuyere
-    y0 = 2 * d + (t.axis_height + t.side / 2 if t.protrusion > 0 else 0.0)
+    base = case.settle.fill_bottom  # a floor raised off the slot's (a bin's plate)
+    y0 = base + 2 * d + (t.axis_height + t.side / 2 if t.protrusion > 0 else 0.0)
     y1 = h99 - 2 * d
     x0, x1 = 2 * d, case.domain.length - 2 * d
     if y1 <= y0 or x1 <= x0:
-        y0, y1 = 2 * d, max(h99 - 2 * d, 3 * d)
+        y0, y1 = base + 2 * d, max(h99 - 2 * d, base + 3 * d)
     box = (x1 - x0) * (y1 - y0) * case.domain.thickness
     phi_bulk = _volume_in_box(c, r, x0, x1, y0, y1, _clump_weights(state)) / box
     yc, phi = solid_fraction_profile(state, case, d / 4)
