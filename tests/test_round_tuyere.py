@@ -77,3 +77,20 @@ def test_cold_model_round_checks_and_a_pipe_too_wide_is_one_line(capsys):
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "outer diameter: 0.02 m is wider than domain.thickness" in err
     assert err.count("\n") == 1
+
+
+def test_the_pictures_and_the_void_seed_see_the_pipes_outer_size():
+    """What reads the tuyere's size across its axis (the rendered frames' solid, the void's seed radius, the
+    packing's exclusion, the pictures) takes the round pipe's outer diameter, not the square's default side."""
+    from tuyere.morphology.render import View, render_frame
+    from tuyere.runner import run_seed_radius
+
+    case = load_case("cold-model-round")
+    t = case.tuyere
+    assert t.outer == pytest.approx(0.012) and t.outer < t.side  # the schema's square default is 88.6 mm
+    assert run_seed_radius(case) == pytest.approx(0.006 + 2 * case.particles.radius_max)
+    view = View.from_case(case)
+    image = render_frame(np.zeros((0, 3)), np.zeros(0), view=view, tuyere=t, domain=case.domain)
+    col, row = view.to_pixel(np.full(2, 0.5 * t.protrusion), t.axis_height + np.array([0.0055, 0.0075]))
+    inside, outside = (image[int(r), int(c)] for c, r in zip(col, row))
+    assert not np.array_equal(inside, outside)  # the solid ends at the pipe's outer radius, 6 mm

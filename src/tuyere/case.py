@@ -85,6 +85,12 @@ class Tuyere(_Section):
         return self.side**2 if self.shape == "square" else math.pi * self.diameter**2 / 4
 
     @property
+    def outer(self) -> float:
+        """The tube's extent across its axis as the particles and the pictures see it, m: the square's side,
+        the pipe's outer diameter D + 2 wall_thickness."""
+        return self.side if self.shape == "square" else self.diameter + 2.0 * self.wall_thickness
+
+    @property
     def hydraulic_diameter(self) -> float:
         """4 A / P of the opening, m: the square's side, the pipe's inner diameter."""
         return self.side if self.shape == "square" else self.diameter
@@ -541,10 +547,7 @@ class Case(_Section):
             )
         if t.protrusion >= d.length:
             raise ValueError(f"tuyere.protrusion: {t.protrusion} m lies outside domain.length = {d.length} m")
-        if t.shape == "square":
-            size, name = t.side, "tuyere.side"
-        else:
-            size, name = t.diameter + 2.0 * t.wall_thickness, "the round tuyere's outer diameter"
+        size, name = t.outer, ("tuyere.side" if t.shape == "square" else "the round tuyere's outer diameter")
         if not (0.5 * size < t.axis_height < d.height - 0.5 * size):
             raise ValueError(f"tuyere.axis_height: {t.axis_height} m puts the tuyere outside the domain (height {d.height} m, {name} {size:g} m)")
         if size > d.thickness:

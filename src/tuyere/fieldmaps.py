@@ -184,7 +184,7 @@ def draw_tuyere(ax, case):
     from matplotlib.patches import Rectangle
 
     t = case.tuyere
-    ax.add_patch(Rectangle((0.0, t.axis_height - t.side / 2), max(t.protrusion, 0.002), t.side, color="0.55",
+    ax.add_patch(Rectangle((0.0, t.axis_height - t.outer / 2), max(t.protrusion, 0.002), t.outer, color="0.55",
                            zorder=3))
 
 

@@ -40,7 +40,7 @@ def bed_picture(path: str | Path, position: np.ndarray, radius: np.ndarray, case
     coll = EllipseCollection(diam, diam, np.zeros_like(diam), units="xy", offsets=position[:, :2],
                              offset_transform=ax.transData, array=colour, cmap="viridis", linewidths=0)
     ax.add_collection(coll)
-    ax.add_patch(Rectangle((0, t.axis_height - t.side / 2), t.protrusion, t.side, color="0.4", zorder=3))
+    ax.add_patch(Rectangle((0, t.axis_height - t.outer / 2), t.protrusion, t.outer, color="0.4", zorder=3))
     ax.set_xlim(0, d.length)
     ax.set_ylim(0, top)
     ax.set_aspect("equal")

@@ -585,7 +585,7 @@ def analyse_run(run_dir, *, window=None, levels=None, pore_radius_px: float | No
 
 
 def run_seed_radius(case) -> float:
-    """How near the tip (m) a run's void must come: half the tuyere side, plus
+    """How near the tip (m) a run's void must come: half the tuyere's outer size (`Tuyere.outer`), plus
     one sphere diameter when the tuyere covers only part of the slot thickness.
 
     Beside a tuyere narrower than the slot, the front and back layers of
@@ -594,8 +594,8 @@ def run_seed_radius(case) -> float:
     diameter deep between the tip and the void the jet opens in the middle
     layers.
     """
-    rim = 2 * case.particles.radius_max if case.tuyere.side < case.domain.thickness else 0.0
-    return case.tuyere.side / 2 + rim
+    rim = 2 * case.particles.radius_max if case.tuyere.outer < case.domain.thickness else 0.0
+    return case.tuyere.outer / 2 + rim
 
 
 def summary_fields(res, written=()) -> dict:

@@ -148,7 +148,7 @@ def _print_table(res, out_dir: Path) -> None:
 @click.option("--particle-radius-mm", type=float, help="Particle radius, mm: the pore-exclusion opening radius "
               "[runs: the case's smallest radius; images: estimated from the pores].")
 @click.option("--seed-radius-mm", type=float, help="How near the tuyere tip, mm, a white region must come to count "
-              "as the void [runs: half the tuyere side, plus one particle diameter if the tuyere is narrower than "
+              "as the void [runs: half the tuyere's outer size, plus one particle diameter if the tuyere is narrower than "
               "the slot; images: the pore radius + 1.5 px].")
 @click.option("--void-rule", type=click.Choice(["mouth", "tip"]), default="mouth", show_default=True,
               help="mouth: a region in front of the tip also counts when its gap to the tip is at most the seed "

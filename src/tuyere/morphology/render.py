@@ -157,7 +157,7 @@ def render_frame(position, radius, *, view: View, tuyere=None, domain=None,
                         np.ascontiguousarray(radius[order] / view.dx),
                         np.ascontiguousarray(colors[order]))
     if tuyere is not None:
-        half = 0.5 * tuyere.side
+        half = 0.5 * tuyere.outer
         _fill_box(image, view, -np.inf, tuyere.protrusion, tuyere.axis_height - half,
                   tuyere.axis_height + half, wall)
     return image

@@ -64,7 +64,7 @@ def _sites(case: Case, gap: float):
         g = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), -1).reshape(-1, 3)
         out.append(g)
     sites = np.concatenate(out)
-    if t.protrusion > 0:
+    if t.protrusion > 0 and t.shape == "square":  # a round tuyere is a closed mesh (below)
         lo = np.array([-np.inf, t.axis_height - t.side / 2, 0.5 * d.thickness - t.side / 2])
         hi = np.array([t.protrusion, t.axis_height + t.side / 2, 0.5 * d.thickness + t.side / 2])
         dz = sites[:, 2] - 0.5 * d.thickness
@@ -126,7 +126,7 @@ def _clear_of_walls(case: Case, c, r, meshes=()):
     ok = (x >= r) & (x <= dom.length - r) & (y >= fill_bottom(case) + r) & (y <= fill_height(case) - r)
     if case.walls.front_back:
         ok &= (z >= r) & (z <= dom.thickness - r)
-    if tu.protrusion > 0:
+    if tu.protrusion > 0 and tu.shape == "square":  # a round tuyere is a closed mesh (`clear_of_meshes`)
         lo = np.array([-np.inf, tu.axis_height - tu.side / 2, 0.5 * dom.thickness - tu.side / 2])
         hi = np.array([tu.protrusion, tu.axis_height + tu.side / 2, 0.5 * dom.thickness + tu.side / 2])
         q = c.copy()

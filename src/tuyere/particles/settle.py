@@ -214,7 +214,7 @@ def bed_statistics(state: ParticleState, case: Case) -> dict:
     h99 = float(c[order, 1][np.searchsorted(np.cumsum(vol[order]), 0.99 * vol.sum())])
     t = case.tuyere
     base = case.settle.fill_bottom  # a floor raised off the slot's (a bin's plate)
-    y0 = base + 2 * d + (t.axis_height + t.side / 2 if t.protrusion > 0 else 0.0)
+    y0 = base + 2 * d + (t.axis_height + t.outer / 2 if t.protrusion > 0 else 0.0)
     y1 = h99 - 2 * d
     x0, x1 = 2 * d, case.domain.length - 2 * d
     if y1 <= y0 or x1 <= x0:

@@ -195,9 +195,8 @@ def _section_similarity() -> str:
         f = rep[key]
         rows.append([H.esc(f["case"]), H.fmt(f["blast_velocity_m_s"]), H.fmt(f["flow_rate_m3_h"]),
                      H.fmt(1000 * f["particle_diameter_m"]), H.fmt(f["Fr_s"]), H.fmt(f["Fr_g"]), H.fmt(f["U_over_U_mf"])])
-    side = b.tuyere.side
     for q in (16.0, 20.0):
-        u = q / 3600.0 / side ** 2
+        u = q / 3600.0 / b.tuyere.area
         bq = b.for_velocity(u)
         f = froude_numbers(bq)
         rows.append([f"cold-model at {q:g} m3/h", H.fmt(u), H.fmt(q), H.fmt(1000 * f["particle_diameter_m"]),
@@ -207,7 +206,7 @@ def _section_similarity() -> str:
             + "<p>U/U_mf: the blast spread over the slot's cross-section against Ergun's minimum fluidisation "
               "velocity of a bed at solid fraction 0.6 (<code>tuyere similarity</code>).</p>"
             + f"<p>cold-model is similar (equal Fr_s) to paper-slot at u = {rep['b_similar_velocity_m_s']:.4g} m/s, "
-              f"Q = {rep['b_similar_flow_rate_m3_h']:.4g} m3/h through the {1000 * side:.3g} mm square tip.</p>"
+              f"Q = {rep['b_similar_flow_rate_m3_h']:.4g} m3/h through the {1e6 * b.tuyere.area:.3g} mm² tip.</p>"
             + '<p class="note">The paper is not consistent about the cold flow rate: its text (Section 2.2) says '
               "20 m3/h, its Table A2 says 16 m3/h. Our cold-model preset uses 16 m3/h = 56.6 m/s through an "
               "8.86 mm square tip (10:1 of the 88.6 mm paper-slot tip).</p>")
