@@ -322,3 +322,24 @@ def test_the_charge_keeps_clear_of_a_mesh_and_out_of_a_closed_one(tmp_path, shap
     gap = np.linalg.norm(state.position - np.clip(state.position, lo, hi), axis=1)
     assert np.all(gap >= state.radius * (1 - 1e-9))
     assert np.any(gap < 3 * state.radius)  # the charge reaches the cube
+
+
+def test_a_changed_state_keeps_the_mesh_springs():
+    """A sphere rolling down a triangulated incline holds its static friction (2/7 m g sin theta) in its
+    mesh spring; removing another sphere (`ParticleState.changed`, a discharge) keeps that spring, so
+    the sphere rolls on as if nothing had changed: to round-off (the list is rebuilt at another step).
+    A spring restarted from zero would let it slip by ~F/k_t, 1e-7 m, at once."""
+    theta = math.radians(20.0)
+    system = _system(meshes=[MeshWall("incline", *_incline(theta), friction=0.5)])
+    n = np.array([math.sin(theta), math.cos(theta), 0.0])
+    along = np.array([math.cos(theta), -math.sin(theta), 0.0])
+    x0 = np.array([0.0, 0.05, 0.1031]) + 0.02 * along + R * n
+    runs = [system.new_state([x0, x0 + 0.05 * n], R, RHO) for _ in range(2)]  # the second sphere off the mesh
+    for s in runs:
+        system.step(s, 2000)
+    runs[1] = runs[1].changed(np.arange(2) == np.flatnonzero(runs[1].ids == 0)[0],
+                              system.new_state(np.zeros((0, 3)), R, RHO, chunks=runs[1].chunk.shape[0] - 1))
+    for s in runs:
+        system.step(s, 2000)
+    a, b = runs[0].position[runs[0].ids == 0][0], runs[1].position[0]
+    assert np.linalg.norm(b - a) < 1e-12 and (b - x0) @ along > 0.001

@@ -342,7 +342,7 @@ class ParticleState:
         discharge leaves and the feed adds (`tuyere.particles.flow`). Of clumps, ``keep`` takes or leaves
         each body whole.
 
-        The kept rows keep everything: velocities, forces, wall springs, and the springs of the pairs of
+        The kept rows keep everything: velocities, forces, wall and mesh-wall springs, and the springs of the pairs of
         two kept rows (the list's rows renumbered, its capacity kept); the added rows have no contact
         history. The ids (and the bodies) are renumbered 0.. in their order, the kept first. The state
         keeps its C force chunks (part of its run's arithmetic) and its list is rebuilt, and the forces
@@ -371,6 +371,18 @@ class ParticleState:
             offsets=offsets, neighbours=neighbours, shear=shear, reference_position=join("reference_position"),
             wall_flags=join("wall_flags"), chunk=np.zeros_like(self.chunk), span=np.zeros_like(self.span),
             time=self.time, step=self.step, builds=self.builds, list_built=False)
+        if self.mesh_contacts is not None:  # the kept rows' near triangles and their springs
+            mc = self.mesh_contacts
+            counts = np.diff(mc.offsets)
+            row_kept = np.repeat(keep, counts)
+            k = int(row_kept.sum())
+            mesh_offsets = np.zeros(kept + added.count + 1, np.int64)
+            mesh_offsets[1:kept + 1] = np.cumsum(counts[keep])
+            mesh_offsets[kept + 1:] = mesh_offsets[kept]
+            entries, mesh_shear = np.zeros_like(mc.entries), np.zeros_like(mc.shear)
+            entries[:k] = mc.entries[:mc.offsets[-1]][row_kept]
+            mesh_shear[:k] = mc.shear[:mc.offsets[-1]][row_kept]
+            out.mesh_contacts = MeshContacts(mesh_offsets, entries, mesh_shear, np.zeros_like(mc.feature), mc.built.copy())
         if self.bodies is None:
             return out
         b, new = self.bodies, added.bodies
