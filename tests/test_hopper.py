@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "validation" / "hopper"))
-import tuyere_hopper as hop  # noqa: E402
+import tuyere_hopper as hop
 
 W, H, RATIO = 0.045, 0.06, 5  # a bin of 15 d, 3 D wide; D = 5 d
 
