@@ -154,9 +154,11 @@ def report(ratios, work):
         r = run.rate(os.path.join(w, "discharge.txt"))
         r.update(json.load(open(os.path.join(w, "run.json"))))
         wb = run.BEVERLOO["C"] * rho_b * math.sqrt(run.g) * (q * run.d - run.BEVERLOO["k"] * run.d) ** 2.5
+        # LIGGGHTS's particle-steps from its series of beads (every 10 ms = 200 steps) and the re-seat
+        lig_steps = run.COUNT * RESEAT + 200 * sum(ref[q]["series_beads_in_bin"])
         rows.append(dict(D_over_d=q, D_m=q * run.d, W_liggghts=ref[q]["W"], ratio_to_liggghts=r["W"] / ref[q]["W"],
-                         W_beverloo=wb, ratio_to_beverloo=r["W"] / wb,
-                         liggghts_wall_time_s=ref[q]["wall_time_s"], **r))
+                         W_beverloo=wb, ratio_to_beverloo=r["W"] / wb, liggghts_wall_time_s=ref[q]["wall_time_s"],
+                         liggghts_particle_steps_per_s=lig_steps / ref[q]["wall_time_s"], **r))
     sh = lambda c: subprocess.run(c, shell=True, capture_output=True, text=True, cwd=HERE).stdout.strip()
     out = dict(case="liggghts-results.json's case: the same STLs, beads (bed.dump.gz), law and dt", count=run.COUNT,
                rho_b_liggghts_core=rho_b, results=rows, fits=fits(rows, rho_b) if len(rows) > 2 else None,
@@ -166,11 +168,13 @@ def report(ratios, work):
                commit=sh("git rev-parse --short HEAD"),
                loop="DEM-only Python loop over DEMSystem.step (the [flow] discharge acts in blasts only)")
     json.dump(out, open(os.path.join(HERE, "tuyere-results.json"), "w"), indent=1)
-    print("| D/d | W tuyere (g/s) | W LIGGGHTS (g/s) | ratio | W/W_B | wall (s) |")
+    print("| D/d | D (mm) | W tuyere (g/s) | W LIGGGHTS (g/s) | tuyere / LIGGGHTS | tuyere / Beverloo | sub-window rates"
+          " (g/s) | wall time (s) | M particle-steps/s |")
     for r in rows:
-        print(f"| {r['D_over_d']} | {r['W'] * 1e3:.1f} ± {r['W_subwindow_stderr'] * 1e3:.1f} | "
-              f"{r['W_liggghts'] * 1e3:.1f} | {r['ratio_to_liggghts']:.3f} | {r['ratio_to_beverloo']:.3f} | "
-              f"{r['wall_time_s']:.0f} |")
+        sub = " ".join(f"{x * 1e3:.1f}" for x in r["W_subwindows"])
+        print(f"| {r['D_over_d']} | {r['D_m'] * 1e3:.1f} | {r['W'] * 1e3:.1f} ± {r['W_subwindow_stderr'] * 1e3:.1f} | "
+              f"{r['W_liggghts'] * 1e3:.1f} | {r['ratio_to_liggghts']:.3f} | {r['ratio_to_beverloo']:.3f} | {sub} | "
+              f"{r['wall_time_s']:.0f} | {r['particle_steps_per_s'] / 1e6:.2f} |")
     print(out["fits"], out["fits_liggghts_same_ratios"])
 
 
