@@ -982,7 +982,7 @@ def closest_on_triangle(p, a, b, c):
     return (a[0] + v * ab[0] + w * ac[0], a[1] + v * ab[1] + w * ac[1], a[2] + v * ab[2] + w * ac[2]), FACE
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _triangle_gap(mesh, t, x):
     """Triangle t (at rest) and the point x (3-tuple, the particle in the mesh's rest frame):
     (distance, unit normal from the triangle to x, feature kind, f1, f2), the feature the face t
@@ -1022,13 +1022,13 @@ def _in_mesh_frame(mesh, t, code, x, y, z, lz):
     return x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _owns(mesh, t, v):
     tri = mesh.triangles
     return tri[t, 0] == v or tri[t, 1] == v or tri[t, 2] == v
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _closest_point(mesh, entries, k, x, y, z, lz):
     """The closest point q = x - d n of entry k's triangle to the centre (x, y, z), in the mesh's rest frame."""
     t = entries[k] % mesh.triangles.shape[0]
@@ -1037,7 +1037,7 @@ def _closest_point(mesh, entries, k, x, y, z, lz):
     return c[0] - d * n[0], c[1] - d * n[1], c[2] - d * n[2]
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
     the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
@@ -1056,7 +1056,7 @@ def _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     return True
 
 
-@njit(**_OPT)
+@njit(inline="always", **_OPT)
 def _counted(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     """Contact k of a particle's row lo:hi counts: its closest point is a local minimum of the distance
     over the surface (`_local_minimum`), and no earlier such contact of the row has the same point (the
@@ -1166,28 +1166,27 @@ def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
         g0 = int(round((z - u[m, 2] * time - z_mid) / lz))
         for g in range(g0 - 1, g0 + 2):
             q = (x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz)
-            lo = np.empty(3, np.int64)
-            hi = np.empty(3, np.int64)
-            outside = False
-            for k in range(3):
-                lo[k] = int(math.floor((q[k] - r - orig[k]) / h[k]))
-                hi[k] = int(math.floor((q[k] + r - orig[k]) / h[k]))
-                if hi[k] < 0 or lo[k] >= shape[k]:
-                    outside = True
-                lo[k] = max(lo[k], 0)
-                hi[k] = min(hi[k], shape[k] - 1)
-            if outside:
+            # the query box's cells, clipped to the grid (scalars: no array allocated per sphere and image)
+            lx = int(math.floor((q[0] - r - orig[0]) / h[0]))
+            ly = int(math.floor((q[1] - r - orig[1]) / h[1]))
+            lz_ = int(math.floor((q[2] - r - orig[2]) / h[2]))
+            hx = int(math.floor((q[0] + r - orig[0]) / h[0]))
+            hy = int(math.floor((q[1] + r - orig[1]) / h[1]))
+            hz = int(math.floor((q[2] + r - orig[2]) / h[2]))
+            if (hx < 0 or lx >= shape[0] or hy < 0 or ly >= shape[1] or hz < 0 or lz_ >= shape[2]):
                 continue
-            for cx in range(lo[0], hi[0] + 1):
-                for cy in range(lo[1], hi[1] + 1):
-                    for cz in range(lo[2], hi[2] + 1):
+            lx, ly, lz_ = max(lx, 0), max(ly, 0), max(lz_, 0)
+            hx, hy, hz = min(hx, shape[0] - 1), min(hy, shape[1] - 1), min(hz, shape[2] - 1)
+            for cx in range(lx, hx + 1):
+                for cy in range(ly, hy + 1):
+                    for cz in range(lz_, hz + 1):
                         c = (cx * shape[1] + cy) * shape[2] + cz
                         for j in range(cstart[c], cstart[c + 1]):
                             t = ctri[j]
                             if mesh.owner[t] != m:
                                 continue
-                            if (cx != max(first[t, 0], lo[0]) or cy != max(first[t, 1], lo[1])
-                                    or cz != max(first[t, 2], lo[2])):
+                            if (cx != max(first[t, 0], lx) or cy != max(first[t, 1], ly)
+                                    or cz != max(first[t, 2], lz_)):
                                 continue
                             d, _, _, _, _ = _triangle_gap(mesh, t, q)
                             if d < r:
@@ -1277,6 +1276,7 @@ def _total_range(p, nl, work, walls, mesh, gravity, lz, dt, dt_inc, kicks, q):
     nc = chunk.shape[0] - 1
     nw = wall_shear.shape[1]
     meshes = mesh.triangles.shape[0] > 0
+    mesh_offsets = nl.mesh_offsets
     for i in range(pchunk[q], pchunk[q + 1]):
         m = mass[i]
         fx, fy, fz = m * gravity[0], m * gravity[1], m * gravity[2]
@@ -1304,7 +1304,7 @@ def _total_range(p, nl, work, walls, mesh, gravity, lz, dt, dt_inc, kicks, q):
                 tx += t[0]
                 ty += t[1]
                 tz += t[2]
-        if meshes:
+        if meshes and mesh_offsets[i + 1] > mesh_offsets[i]:  # (a call passes ~40 arrays: only rows with triangles)
             f, t = _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, np.int64(-1))
             fx += f[0]
             fy += f[1]
