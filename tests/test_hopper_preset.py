@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import tuyere
+
 from tuyere.case import load_case
 from tuyere.cli import main
 from tuyere.particles import DEMSystem
@@ -38,8 +40,9 @@ def test_the_preset_finds_its_stl_files_from_any_folder(tmp_path, monkeypatch):
     assert stages_differ(case) and not stages_differ(load_case("cold-model-round"))
     root = Path(__file__).resolve().parents[1]
     globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["tuyere"]
+    package = Path(tuyere.__file__).resolve().parent  # the source tree's or the installed one's
     for m in case.walls.mesh:  # in the package data a wheel ships
-        rel = Path(m.file).relative_to(root / "src" / "tuyere").as_posix()
+        rel = Path(m.file).resolve().relative_to(package).as_posix()
         assert any(fnmatch.fnmatch(rel, g) for g in globs), rel
 
 

@@ -11,7 +11,7 @@ from tuyere.morphology.render import BACKGROUND, PARTICLE, WALL, View, camera_sl
 
 # 16 x 16 px over 2 x 2 m: 0.125 m a pixel (exact in binary)
 VIEW = View(0.0, 2.0, 0.0, 2.0, 16, 16)
-TUYERE = SimpleNamespace(side=0.3, protrusion=0.3, axis_height=1.5)
+TUYERE = SimpleNamespace(outer=0.3, protrusion=0.3, axis_height=1.5)
 
 
 def _count(img, colour):

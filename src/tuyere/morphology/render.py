@@ -118,9 +118,9 @@ def render_frame(position, radius, *, view: View, tuyere=None, domain=None,
         Radii, m.
     view : View
         Window and image size.
-    tuyere : object with ``side``, ``protrusion``, ``axis_height`` (m), optional
+    tuyere : object with ``outer``, ``protrusion``, ``axis_height`` (m), optional
         Drawn in ``wall`` colour: x from the left edge of the domain to
-        ``protrusion``, y within ``side/2`` of ``axis_height``.
+        ``protrusion``, y within ``outer/2`` of ``axis_height`` (`tuyere.case.Tuyere.outer`).
     domain : object with ``length`` and ``height`` (m), optional
         Pixels outside ``0 <= x <= length``, ``y >= 0`` are drawn as wall.
     colors : (3,) or ndarray of shape (N, 3) of uint8
