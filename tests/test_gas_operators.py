@@ -61,3 +61,19 @@ def test_pressure_term_of_linear_field_is_exact_on_every_open_face(grid):
                 K.pressure_term(p, w, st, a, False, True, grid.spacing[a], linear(x, 1.0, 0.0), t)
                 assert np.all(st[i, -1, :] == K.OUTFLOW)
                 np.testing.assert_allclose(t[i, -1, :], -w[i, -1, :] * slope, rtol=1e-12)
+
+
+def test_face_kernels_compile_one_layout_for_every_axis(grid):
+    """The face status and face average run in each axis's contiguous frame: axes 1 and 2 add no strided
+    ('A') specialisation to the first run's compile, and the values are those of the strided frames."""
+    for a in range(3):
+        st = grid.face_status(a)
+        f = face_average(grid, np.arange(np.prod(grid.shape), dtype=float).reshape(grid.shape))[a]
+        assert st.flags.c_contiguous and f.flags.c_contiguous and st.shape == f.shape == grid.face_shape(a)
+        strided = np.zeros(grid.face_shape(a), np.int8)
+        K.face_status.py_func(np.moveaxis(strided, a, 0), np.moveaxis(grid.blocked, a, 0), *grid.bc[a])
+        if a == grid.inlet_axis and grid.inlet is not None:
+            strided[grid.inlet] = 1
+        assert np.array_equal(st, strided)
+    for kernel in (K.face_status, K.face_average):
+        assert all(arg.layout == "C" for sig in kernel.signatures for arg in sig if hasattr(arg, "layout"))

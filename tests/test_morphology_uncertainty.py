@@ -531,3 +531,25 @@ def test_image_intervals_cover_the_true_mean_boundary():
                 hits.append(ci[key][0] <= getattr(truth[lv], key) <= ci[key][1])
     low, _ = _band(m)
     assert np.mean(hits) >= low, f"pooled coverage {np.mean(hits):.3f}"
+
+
+def test_level_sizes_compile_the_replicates_and_opening_dtype():
+    """`level_sizes` opens and sizes int16 counts, as `open_counts` and `replicate_sizes` do: after those,
+    int32 counts add no specialisation of the opening or of the sizes kernel (each one costs the first run
+    a compile), and the sizes are the Python path's."""
+    from tuyere.morphology import _kernels
+    from tuyere.morphology.measure import open_counts
+
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[:60, :80]
+    frames = [_blobs((60, 80), 12, 3, rng) | (np.hypot(xx - 8, yy - 30) < 10 + 2 * t) for t in range(6)]
+    counts = np.sum(frames, axis=0)
+    tip, seed, ks = (5.0, 30.0), default_seed_radius(2.0), [1, 3, 6]
+    open_counts(counts, 2.0)
+    before = set(_kernels.grey_open_disc.signatures)
+    got = level_sizes(counts.astype(np.int32), ks, origin=(0, 0), tip=tip, pore_radius=2.0, seed_radius=seed)
+    assert set(_kernels.grey_open_disc.signatures) == before
+    assert {str(sig[0].dtype) for sig in _kernels.level_void_sizes.signatures} == {"int16"}
+    for j, k in enumerate(ks):
+        rows, cols = np.nonzero(_void(counts >= k, tip, 2.0, seed, "mouth"))
+        assert rows.size > 0 and list(got[j]) == [rows.size, cols.max(), rows.min(), rows.max()]

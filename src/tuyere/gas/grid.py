@@ -343,9 +343,12 @@ class GasGrid:
         """Per face: 0 solved, 1 fixed (wall or inlet), 2 outlet (solved, p fixed beyond)."""
         key = ("status", axis)
         if key not in self._cache:
-            st = np.zeros(self.face_shape(axis), np.int8)
-            K.face_status(np.moveaxis(st, axis, 0), np.moveaxis(self.blocked, axis, 0),
+            # in the face axis's contiguous frame (one compiled layout for every axis), then back
+            shape = self.face_shape(axis)
+            frame = np.zeros((shape[axis],) + tuple(n for a, n in enumerate(shape) if a != axis), np.int8)
+            K.face_status(frame, np.ascontiguousarray(np.moveaxis(self.blocked, axis, 0)),
                           self.bc[axis][0], self.bc[axis][1])
+            st = np.ascontiguousarray(np.moveaxis(frame, 0, axis))
             if axis == self.inlet_axis:
                 st[self.inlet] = 1
             self._cache[key] = st

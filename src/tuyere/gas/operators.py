@@ -18,12 +18,7 @@ def face_average(grid, cell) -> tuple:
     Returns three arrays of shapes ``grid.face_shape(a)``.
     """
     cell = np.asarray(cell, float)
-    out = []
-    for a in range(3):
-        f = np.empty(grid.face_shape(a))
-        K.face_average(_frame(a, cell), _frame(a, grid.blocked), grid.periodic(a), np.moveaxis(f, a, 0))
-        out.append(f)
-    return tuple(out)
+    return tuple(face_average_axis(grid, cell, a) for a in range(3))
 
 
 def gradient(grid, p) -> tuple:
@@ -57,7 +52,7 @@ def divergence(grid, faces) -> np.ndarray:
 
 def face_average_axis(grid, cell, axis: int) -> np.ndarray:
     """`face_average` along one axis only, shape ``grid.face_shape(axis)``."""
-    f = np.empty(grid.face_shape(axis))
-    K.face_average(_frame(axis, np.asarray(cell, float)), _frame(axis, grid.blocked), grid.periodic(axis),
-                   np.moveaxis(f, axis, 0))
-    return f
+    shape = grid.face_shape(axis)
+    f = np.empty((shape[axis],) + tuple(n for a, n in enumerate(shape) if a != axis))  # the contiguous frame
+    K.face_average(_frame(axis, np.asarray(cell, float)), _frame(axis, grid.blocked), grid.periodic(axis), f)
+    return np.ascontiguousarray(np.moveaxis(f, 0, axis))

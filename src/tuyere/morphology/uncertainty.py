@@ -258,11 +258,14 @@ def level_sizes(counts, thresholds, *, origin, tip, pore_radius: float, seed_rad
         (`tuyere.morphology.analysis.analyse` crops so).
     """
     row0, col0, tc, tr, seed, seed2, mouth, hw, do_open = _rule_args(tip, origin, pore_radius, seed_radius, rule)
-    counts = np.ascontiguousarray(counts, dtype=np.int32)
+    counts = np.asarray(counts)
+    if counts.size == 0:
+        return np.zeros((len(thresholds), 4), np.int64)
+    # int16 where the counts fit (below 32768 frames), the dtype of `replicate_sizes` and `open_counts`: one
+    # compiled specialisation of the opening and the sizes serves all three
+    counts = np.ascontiguousarray(counts, dtype=np.int16 if counts.max() < 2 ** 15 else np.int32)
     th = np.asarray(thresholds, np.int64)
     out = np.zeros((th.size, 4), np.int64)
-    if counts.size == 0:
-        return out
     opened = np.empty_like(counts)
     if do_open:
         _kernels.grey_open_disc(counts, hw, opened)
