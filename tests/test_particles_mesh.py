@@ -349,7 +349,8 @@ def test_a_changed_state_keeps_the_mesh_springs():
 @pytest.mark.threads
 def test_the_parallel_near_triangle_list_is_the_brute_force_one_and_any_thread_count_steps_alike():
     """A bed above `PARALLEL_MESH_BUILD_FROM` builds its near-triangle list in parallel row ranges: each
-    sphere's row lists exactly the triangles (in each z image) within R + skin of its centre, as a brute
+    sphere's row lists exactly the triangles (in each z image) within R + skin/2 of its centre (a mesh at
+    rest, no cohesion: `test_a_mesh_at_rest_lists_half_the_skin_and_steps_as_with_all_of_it`), as a brute
     search over all triangles finds them; and stepped on one thread the bed is bit for bit the
     two-thread one (the list and the pair chunks do not depend on the thread count)."""
     from tuyere.particles import _kernels
@@ -376,7 +377,7 @@ def test_the_parallel_near_triangle_list_is_the_brute_force_one_and_any_thread_c
         for img in (-1, 0, 1):
             shifted = corners + np.array([0.0, 0.0, img * lz])
             q = trimesh.triangles.closest_point(shifted, np.repeat(a.position[i][None], ntri, 0))
-            near = np.flatnonzero(np.linalg.norm(q - a.position[i], axis=1) < a.radius[i] + system.skin)
+            near = np.flatnonzero(np.linalg.norm(q - a.position[i], axis=1) < a.radius[i] + system.skin / 2)
             found |= {int(k + ntri * (img + _kernels.IMAGE_BIAS)) for k in near}
         assert sorted(row.tolist()) == sorted(found), i
     assert np.diff(mc.offsets).max() >= 2  # rows of several triangles: the list is not trivially empty
@@ -386,4 +387,33 @@ def test_the_parallel_near_triangle_list_is_the_brute_force_one_and_any_thread_c
         system.step(b, 300)
     assert a.builds > 1  # rebuilt while stepping
     for name in ("position", "velocity", "angular_velocity", "ids"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_a_mesh_at_rest_lists_half_the_skin_and_steps_as_with_all_of_it():
+    """A build lists a mesh at rest's triangles within R + reach + h of a sphere, h = (skin - reach)/2 the
+    drift that triggers the next build: no triangle beyond comes within reach before it. A moving mesh's
+    within R + skin (the two close by up to 2 h). The shorter list steps bit for bit as the whole skin's:
+    the triangles it leaves out are apart at every step."""
+    v, t = _sheet(16)
+    rest = MeshWall("floor", v, t, friction=0.5)
+    moving = MeshWall("belt", v + np.array([0.0, -0.05, 0.0]), t, friction=0.5, velocity=(0.1, 0.0, 0.0))
+    system = _system(meshes=[rest, moving])
+    assert system._kernel_system().mesh.near.tolist() == [system.skin / 2, system.skin]
+    rng = np.random.default_rng(8)
+    g = (np.arange(20) + 0.5) * 0.2 / 20
+    x, z = np.meshgrid(g, g, indexing="ij")
+    y = R + rng.uniform(-0.05, 0.3, x.size) * R  # touching, within skin/2, within skin, beyond
+    a = system.new_state(np.stack([x.ravel(), y, z.ravel()], 1), R, RHO, velocity=rng.normal(0, 0.05, (x.size, 3)))
+    whole = _system(meshes=[rest, moving])
+    ks = whole._kernel_system()
+    whole._cache["system"] = ks._replace(mesh=ks.mesh._replace(near=np.full(2, whole.skin)))
+    b = a.copy()
+    system.prepare(a)
+    whole.prepare(b)
+    assert a.mesh_contacts.offsets[-1] < b.mesh_contacts.offsets[-1]  # the shorter list
+    system.step(a, 2000)
+    whole.step(b, 2000)
+    assert a.builds > 1 and a.builds == b.builds
+    for name in ("position", "velocity", "angular_velocity"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name

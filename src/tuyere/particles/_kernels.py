@@ -179,11 +179,13 @@ class Mesh(NamedTuple):
     vertices: np.ndarray          # (V, 3) m, at t = 0
     triangles: np.ndarray         # (T, 3) int64, vertex indices, counter-clockwise seen from the normal's side
     normal: np.ndarray            # (T, 3) unit normals
+    corners: np.ndarray           # (T, 9) m, each triangle's vertices a, b, c in a row (no index to follow)
     owner: np.ndarray             # (T,) int64, the mesh of each triangle
     friction: np.ndarray          # (M,) mu_s
     rolling_friction: np.ndarray  # (M,) mu_r
     velocity: np.ndarray          # (M, 3) m/s, u
     speed: float                  # max |u|, m/s (the rebuild's drift of the meshes)
+    near: np.ndarray              # (M,) m, a build lists mesh m's triangles within R + near[m] (`_mesh_row`)
     origin: np.ndarray            # (3,) m, the triangle grid's lower corner
     spacing: np.ndarray           # (3,) m
     shape: np.ndarray             # (3,) int64
@@ -713,7 +715,7 @@ def rebuild(p, nl, walls, grid, mesh):
     """Rebuild the neighbour list: wrap z, sort particles by cell (all
     per-particle arrays permuted consistently), list the pairs within
     R_i + R_j + skin, carry the springs over, flag walls within skin, list
-    the mesh triangles within skin (`_near_mesh`; with no mesh, nothing).
+    the mesh triangles within reach until the next build (`_near_mesh`; with no mesh, nothing).
 
     Returns (Status.OK, n_pairs), or (Status.OVERFLOW, needed) when the list
     capacity is too small, (Status.MESH_OVERFLOW, needed) when the near-triangle
@@ -784,9 +786,9 @@ def rebuild(p, nl, walls, grid, mesh):
         near_count = np.empty(n, np.int64)
         mesh_parallel = n >= PARALLEL_MESH_BUILD_FROM
         if mesh_parallel:
-            _mesh_counts(ps, rs, grid.skin, mesh, lz, nl.mesh_entries, near_count, bounds)
+            _mesh_counts(ps, rs, mesh, lz, nl.mesh_entries, near_count, bounds)
         else:
-            _mesh_count_range(ps, rs, grid.skin, mesh, lz, nl.mesh_entries, near_count, np.int64(0), n)
+            _mesh_count_range(ps, rs, mesh, lz, nl.mesh_entries, near_count, np.int64(0), n)
         near = near_count.sum()
         if near > nl.mesh_entries.shape[0]:
             return Status.MESH_OVERFLOW, near
@@ -989,17 +991,25 @@ def closest_on_triangle(p, a, b, c):
 
 
 @njit(inline="always", **_OPT)
-def _triangle_gap(mesh, t, x):
+def _rest_frame(mesh):
+    """The arrays of `Mesh` that the per-entry helpers below read, as one plain tuple ``tm`` (triangles,
+    corners, normal, owner, velocity, clock), taken once per kernel call. Passed down instead of the
+    bundle: an array taken from the bundle inside a helper's branches costs a reference count change per
+    call that numba cannot prune (it made `_triangle_gap` ~6 times slower)."""
+    return mesh.triangles, mesh.corners, mesh.normal, mesh.owner, mesh.velocity, mesh.clock
+
+
+@njit(inline="always", **_OPT)
+def _triangle_gap(tm, t, x):
     """Triangle t (at rest) and the point x (3-tuple, the particle in the mesh's rest frame):
     (distance, unit normal from the triangle to x, feature kind, f1, f2), the feature the face t
     (`_FACE`, t), an edge (`_EDGE`, its vertices in increasing order) or a vertex (`_VERTEX`, v).
     Two-sided: on the face d = |(x - a) . n_t|, n = +-n_t (as a plane wall); on an edge or a vertex
     d = |x - q|, n = (x - q) / d, q the closest point."""
-    tri, v = mesh.triangles, mesh.vertices
-    ia, ib, ic = tri[t, 0], tri[t, 1], tri[t, 2]
-    a = _row(v, ia)
-    q, region = closest_on_triangle(x, a, _row(v, ib), _row(v, ic))
-    nt = _row(mesh.normal, t)
+    tri, cr, normal = tm[0], tm[1], tm[2]
+    a = (cr[t, 0], cr[t, 1], cr[t, 2])
+    q, region = closest_on_triangle(x, a, (cr[t, 3], cr[t, 4], cr[t, 5]), (cr[t, 6], cr[t, 7], cr[t, 8]))
+    nt = (normal[t, 0], normal[t, 1], normal[t, 2])
     if region == FACE:
         s = (x[0] - a[0]) * nt[0] + (x[1] - a[1]) * nt[1] + (x[2] - a[2]) * nt[2]
         if s >= 0.0:
@@ -1019,65 +1029,68 @@ IMAGE_BIAS = 1 << 20
 
 
 @njit(inline="always", **_OPT)
-def _in_mesh_frame(mesh, t, code, x, y, z, lz):
+def _in_mesh_frame(tm, t, code, x, y, z, lz):
     """Particle centre (x, y, z) in the rest frame of triangle t's mesh, in the z image g of entry
     ``code``: x - u t_clock - g lz e_z."""
-    m = mesh.owner[t]
-    u, time = mesh.velocity, mesh.clock[0]
-    g = code // mesh.triangles.shape[0] - IMAGE_BIAS
+    tri, owner, u, clock = tm[0], tm[3], tm[4], tm[5]
+    m = owner[t]
+    time = clock[0]
+    g = code // tri.shape[0] - IMAGE_BIAS
     return x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz
 
 
 @njit(inline="always", **_OPT)
-def _owns(mesh, t, v):
-    tri = mesh.triangles
+def _owns(tri, t, v):
     return tri[t, 0] == v or tri[t, 1] == v or tri[t, 2] == v
 
 
 @njit(inline="always", **_OPT)
-def _closest_point(mesh, entries, k, x, y, z, lz):
+def _closest_point(tm, entries, k, x, y, z, lz):
     """The closest point q = x - d n of entry k's triangle to the centre (x, y, z), in the mesh's rest frame."""
-    t = entries[k] % mesh.triangles.shape[0]
-    c = _in_mesh_frame(mesh, t, entries[k], x, y, z, lz)
-    d, n, _, _, _ = _triangle_gap(mesh, t, c)
+    t = entries[k] % tm[0].shape[0]
+    c = _in_mesh_frame(tm, t, entries[k], x, y, z, lz)
+    d, n, _, _, _ = _triangle_gap(tm, t, c)
     return c[0] - d * n[0], c[1] - d * n[1], c[2] - d * n[2]
 
 
 @njit(inline="always", **_OPT)
-def _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+def _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
     the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
     sqrt(tol2)). A face contact is one."""
-    kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] // mesh.triangles.shape[0]
+    tri = tm[0]
+    ntri = tri.shape[0]
+    kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] // ntri
     if kind == _FACE:
         return True
-    q = _closest_point(mesh, entries, k, x, y, z, lz)
+    q = _closest_point(tm, entries, k, x, y, z, lz)
     for k2 in range(lo, hi):
-        t2 = entries[k2] % mesh.triangles.shape[0]
-        if k2 == k or entries[k2] // mesh.triangles.shape[0] != g or not _owns(mesh, t2, f1) or (kind == _EDGE and not _owns(mesh, t2, f2)):
+        t2 = entries[k2] % ntri
+        if k2 == k or entries[k2] // ntri != g or not _owns(tri, t2, f1) or (kind == _EDGE and not _owns(tri, t2, f2)):
             continue
-        q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
+        q2 = _closest_point(tm, entries, k2, x, y, z, lz)
         if (q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 > tol2:
             return False
     return True
 
 
 @njit(inline="always", **_OPT)
-def _counted(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+def _counted(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     """Contact k of a particle's row lo:hi counts: its closest point is a local minimum of the distance
     over the surface (`_local_minimum`), and no earlier such contact of the row has the same point (the
     same edge seen from both its triangles, a vertex from all of its own, a point on the edge of two
     coplanar faces). So a sphere pressed into a flat triangulated surface touches it once, not once more
     on each edge and vertex inside its contact disc."""
-    if not _local_minimum(mesh, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+    ntri = tm[0].shape[0]
+    if not _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
         return False
-    q, g = _closest_point(mesh, entries, k, x, y, z, lz), entries[k] // mesh.triangles.shape[0]
+    q, g = _closest_point(tm, entries, k, x, y, z, lz), entries[k] // ntri
     for k2 in range(lo, k):
-        if feature[k2, 0] == _APART or entries[k2] // mesh.triangles.shape[0] != g:
+        if feature[k2, 0] == _APART or entries[k2] // ntri != g:
             continue
-        q2 = _closest_point(mesh, entries, k2, x, y, z, lz)
+        q2 = _closest_point(tm, entries, k2, x, y, z, lz)
         if ((q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 <= tol2
-                and _local_minimum(mesh, entries, feature, k2, lo, hi, x, y, z, lz, tol2)):
+                and _local_minimum(tm, entries, feature, k2, lo, hi, x, y, z, lz, tol2)):
             return False
     return True
 
@@ -1097,21 +1110,24 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     """
     entries, feature, shear = nl.mesh_entries, nl.mesh_feature, nl.mesh_shear
     pos, vel, omg = p.position, p.velocity, p.angular_velocity
+    tm = _rest_frame(mesh)
+    owner, u, mu_s, mu_r = mesh.owner, mesh.velocity, mesh.friction, mesh.rolling_friction
     lo, hi = nl.mesh_offsets[i], nl.mesh_offsets[i + 1]
-    R = p.radius[i]
+    R, mass, inertia = p.radius[i], p.mass[i], p.inertia[i]
+    wi = _row(omg, i)
     reach = walls.reach
     tol2 = (1e-9 * R) ** 2  # closest points this close are one (round-off at a region's boundary: ~1e-16 R)
+    ntri = tm[0].shape[0]
     for k in range(lo, hi):
-        t = entries[k] % mesh.triangles.shape[0]
-        x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
-        d, _, kind, f1, f2 = _triangle_gap(mesh, t, x)
+        t = entries[k] % ntri
+        x = _in_mesh_frame(tm, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
+        d, _, kind, f1, f2 = _triangle_gap(tm, t, x)
         if R - d <= -reach:
             feature[k, 0] = _APART
         else:
             feature[k, 0], feature[k, 1], feature[k, 2] = kind, f1, f2
-    ntri = mesh.triangles.shape[0]
     for k in range(lo, hi):
-        feature[k, 3] = feature[k, 0] != _APART and _counted(mesh, entries, feature, k, lo, hi, pos[i, 0],
+        feature[k, 3] = feature[k, 0] != _APART and _counted(tm, entries, feature, k, lo, hi, pos[i, 0],
                                                              pos[i, 1], pos[i, 2], lz, tol2)
     if only < 0:
         for k in range(lo, hi):
@@ -1129,19 +1145,16 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     fx = fy = fz = tx = ty = tz = 0.0
     for k in range(lo, hi):
         t = entries[k] % ntri
-        m = mesh.owner[t]
+        m = owner[t]
         if feature[k, 3] == 0 or (only >= 0 and m != only):
             continue
-        x = _in_mesh_frame(mesh, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
-        d, n, _, _, _ = _triangle_gap(mesh, t, x)
+        x = _in_mesh_frame(tm, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
+        d, n, _, _, _ = _triangle_gap(tm, t, x)
         dn = R - d
         li = R - 0.5 * dn
-        inertia = p.inertia[i]
-        red = Reduced(R, R, math.inf, p.mass[i], -dt * li / inertia, inertia / (dt * R), 0.0, 0.0, 0.0, 0.0)
-        wi = _row(omg, i)
-        u = mesh.velocity
-        law = ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, mesh.friction[m],
-                         mesh.rolling_friction[m], 0.0, walls.cohesion, walls.adhesion, reach)
+        red = Reduced(R, R, math.inf, mass, -dt * li / inertia, inertia / (dt * R), 0.0, 0.0, 0.0, 0.0)
+        law = ContactLaw(walls.modulus, walls.shear_modulus, walls.damping, mu_s[m], mu_r[m], 0.0,
+                         walls.cohesion, walls.adhesion, reach)
         f, cr, rr, _, s = contact(dn, n, (vel[i, 0] - u[m, 0], vel[i, 1] - u[m, 1], vel[i, 2] - u[m, 2]),
                                   (li * wi[0], li * wi[1], li * wi[2]), wi, (0.0, 0.0, 0.0), _row(shear, k), red,
                                   law, dt_inc)
@@ -1157,18 +1170,21 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
 
 
 @njit(**_OPT)
-def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
-    """The triangles within r of the sphere centre (x, y, z), in each z image g, from the triangle grid:
+def _mesh_row(x, y, z, R, mesh, lz, out, k0, limit):
+    """The triangles of each mesh m within r = R + near[m] of the sphere centre (x, y, z), in each z image
+    g, from the triangle grid:
     t + T (g + IMAGE_BIAS) to out[k0:] while below ``limit`` (the rest only counted). The images: the
     centre's own, g0 = round((z - u_z t - z_mid) / lz) (z_mid the grid's middle), and its two neighbours.
     A triangle listed in several cells counts in the lowest cell its bounding box and the query box
     share. Returns the count."""
     orig, h, shape, first = mesh.origin, mesh.spacing, mesh.shape, mesh.first_cell
     cstart, ctri, time, u = mesh.cell_start, mesh.cell_triangles, mesh.clock[0], mesh.velocity
-    ntri = mesh.triangles.shape[0]
+    tm, owner = _rest_frame(mesh), mesh.owner
+    ntri = tm[0].shape[0]
     z_mid = orig[2] + 0.5 * h[2] * shape[2]
     count = 0
     for m in range(u.shape[0]):
+        r = R + mesh.near[m]
         g0 = int(round((z - u[m, 2] * time - z_mid) / lz))
         for g in range(g0 - 1, g0 + 2):
             q = (x - u[m, 0] * time, y - u[m, 1] * time, z - u[m, 2] * time - g * lz)
@@ -1189,12 +1205,12 @@ def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
                         c = (cx * shape[1] + cy) * shape[2] + cz
                         for j in range(cstart[c], cstart[c + 1]):
                             t = ctri[j]
-                            if mesh.owner[t] != m:
+                            if owner[t] != m:
                                 continue
                             if (cx != max(first[t, 0], lx) or cy != max(first[t, 1], ly)
                                     or cz != max(first[t, 2], lz_)):
                                 continue
-                            d, _, _, _, _ = _triangle_gap(mesh, t, q)
+                            d, _, _, _, _ = _triangle_gap(tm, t, q)
                             if d < r:
                                 if k0 + count < limit:
                                     out[k0 + count] = t + ntri * (g + IMAGE_BIAS)
@@ -1203,27 +1219,27 @@ def _mesh_row(x, y, z, r, mesh, lz, out, k0, limit):
 
 
 @njit(**_OPT)
-def _mesh_count_range(ps, rs, skin, mesh, lz, scratch, counts, lo, hi):
-    """counts[a] = the triangles within R + skin of sorted row a, for a in [lo, hi) (nothing written)."""
+def _mesh_count_range(ps, rs, mesh, lz, scratch, counts, lo, hi):
+    """counts[a] = the triangles near sorted row a (`_mesh_row`), for a in [lo, hi) (nothing written)."""
     for a in range(lo, hi):
-        counts[a] = _mesh_row(ps[a, 0], ps[a, 1], ps[a, 2], rs[a] + skin, mesh, lz, scratch, np.int64(0), np.int64(0))
+        counts[a] = _mesh_row(ps[a, 0], ps[a, 1], ps[a, 2], rs[a], mesh, lz, scratch, np.int64(0), np.int64(0))
 
 
 @njit(parallel=True, **_OPT)
-def _mesh_counts(ps, rs, skin, mesh, lz, scratch, counts, bounds):
+def _mesh_counts(ps, rs, mesh, lz, scratch, counts, bounds):
     """`_mesh_count_range` over bounds' row ranges, in parallel."""
     for r in prange(bounds.shape[0] - 1):
-        _mesh_count_range(ps, rs, skin, mesh, lz, scratch, counts, bounds[r], bounds[r + 1])
+        _mesh_count_range(ps, rs, mesh, lz, scratch, counts, bounds[r], bounds[r + 1])
 
 
 @njit(**_OPT)
 def _near_mesh_range(p, nl, mesh, grid, order, old_off, old_ent, old_shear, lo, hi):
     """Rows [lo, hi) of the near-triangle list (their offsets set), each spring carried over from the
     old row order[a]'s entry of the same triangle and image, or zero."""
-    pos, rad, skin, lz = p.position, p.radius, grid.skin, grid.period
+    pos, rad, lz = p.position, p.radius, grid.period
     off, ent, shear = nl.mesh_offsets, nl.mesh_entries, nl.mesh_shear
     for a in range(lo, hi):
-        _mesh_row(pos[a, 0], pos[a, 1], pos[a, 2], rad[a] + skin, mesh, lz, ent, off[a], off[a + 1])
+        _mesh_row(pos[a, 0], pos[a, 1], pos[a, 2], rad[a], mesh, lz, ent, off[a], off[a + 1])
         b = order[a]
         for k in range(off[a], off[a + 1]):
             shear[k, 0] = shear[k, 1] = shear[k, 2] = 0.0
@@ -1242,7 +1258,7 @@ def _near_mesh_rows(p, nl, mesh, grid, order, old_off, old_ent, old_shear, bound
 
 @njit(**_OPT)
 def _near_mesh(p, nl, mesh, grid, order, counts, bounds, parallel):
-    """The near-triangle list of the sorted rows (within R + skin; counts[a] triangles in row a), the
+    """The near-triangle list of the sorted rows (`_mesh_row`; counts[a] triangles in row a), the
     springs carried over from the old rows order[a] by entry, in parallel over bounds' row ranges or on
     one thread (the same list); the build time for the meshes' drift."""
     off, ent, shear = nl.mesh_offsets, nl.mesh_entries, nl.mesh_shear

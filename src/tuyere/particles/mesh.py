@@ -203,11 +203,13 @@ def _half_tuyere(case, m: int, r_out: float, *, friction, rolling_friction) -> M
     return MeshWall("tuyere", vertices, triangles, float(friction), float(rolling_friction), closed=True)
 
 
-def kernel_mesh(meshes, cell: float) -> _kernels.Mesh | None:
+def kernel_mesh(meshes, cell: float, near_moving: float = 0.0, near_at_rest: float | None = None
+                ) -> _kernels.Mesh | None:
     """The meshes as the kernels take them (`_kernels.Mesh`): their triangles in one array, a cell grid
     of spacing about ``cell`` (m, the particle grid's 2 R_max + skin) over their rest-frame bounding box,
-    each triangle listed in the cells its bounding box meets. No mesh: None (the kernels then compile
-    no mesh path)."""
+    each triangle listed in the cells its bounding box meets. A build lists a moving mesh's triangles
+    within R + ``near_moving`` of a sphere, a mesh at rest's within R + ``near_at_rest`` (m; default the
+    same). No mesh: None (the kernels then compile no mesh path)."""
     if not meshes:
         return None
     vertices, triangles, normal, owner, start = [], [], [], [], 0
@@ -235,10 +237,13 @@ def kernel_mesh(meshes, cell: float) -> _kernels.Mesh | None:
     cell_start = np.concatenate([[0], np.cumsum([len(c) for c in cells])]).astype(np.int64)
     cell_triangles = np.array([k for c in cells for k in c], np.int64)
     return _kernels.Mesh(
-        vertices=v, triangles=t, normal=np.concatenate(normal).astype(float), owner=np.concatenate(owner),
+        vertices=v, triangles=t, normal=np.concatenate(normal).astype(float), corners=v[t].reshape(-1, 9),
+        owner=np.concatenate(owner),
         friction=np.array([m.friction for m in meshes], float),
         rolling_friction=np.array([m.rolling_friction for m in meshes], float), velocity=velocity,
-        speed=float(np.linalg.norm(velocity, axis=1).max()), origin=origin,
+        speed=float(np.linalg.norm(velocity, axis=1).max()),
+        near=np.where(np.linalg.norm(velocity, axis=1) > 0.0, float(near_moving),
+                      float(near_moving if near_at_rest is None else near_at_rest)), origin=origin,
         spacing=spacing, shape=shape, cell_start=cell_start, cell_triangles=cell_triangles, first_cell=first,
         clock=np.zeros(1))
 

@@ -288,8 +288,14 @@ class DEMSystem:
                                        int(code), adhesion(self.cohesion_parameter), float(self.reach))
             grid = _kernels.Grid(origin=lo, spacing=ext / shape, shape=shape, period=float(ext[2]),
                                  skin=float(self.skin))
+            # a list build lists the triangles a sphere can reach before the next: the next comes once a sphere
+            # or a moving mesh drifted h = (skin - reach)/2 (`_kernels.run`), so a moving mesh's within
+            # R + skin (the two close by 2 h + reach at most), a mesh at rest's within R + reach_wall + h
+            h = 0.5 * (float(self.skin) - max(float(self.reach), float(self.wall_reach)))
+            mesh = kernel_mesh(self.meshes, self.cell_size, near_moving=float(self.skin),
+                               near_at_rest=float(self.wall_reach) + h)
             self._cache["system"] = _kernels.System(pair, walls, grid, np.array(self.gravity, float), float(self.dt),
-                                                    kernel_mesh(self.meshes, self.cell_size))
+                                                    mesh)
         return self._cache["system"]
 
     def _sub_sphere_system(self) -> _kernels.System:
