@@ -1063,11 +1063,13 @@ def _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] // ntri
     if kind == _FACE:
         return True
-    q = _closest_point(tm, entries, k, x, y, z, lz)
+    q, have_q = (0.0, 0.0, 0.0), False  # k's point, taken at the first other owner (none: no work)
     for k2 in range(lo, hi):
         t2 = entries[k2] % ntri
         if k2 == k or entries[k2] // ntri != g or not _owns(tri, t2, f1) or (kind == _EDGE and not _owns(tri, t2, f2)):
             continue
+        if not have_q:
+            q, have_q = _closest_point(tm, entries, k, x, y, z, lz), True
         q2 = _closest_point(tm, entries, k2, x, y, z, lz)
         if (q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 > tol2:
             return False
@@ -1084,10 +1086,13 @@ def _counted(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
     ntri = tm[0].shape[0]
     if not _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
         return False
-    q, g = _closest_point(tm, entries, k, x, y, z, lz), entries[k] // ntri
+    g = entries[k] // ntri
+    q, have_q = (0.0, 0.0, 0.0), False  # k's point, taken at the first earlier contact (none: no work)
     for k2 in range(lo, k):
         if feature[k2, 0] == _APART or entries[k2] // ntri != g:
             continue
+        if not have_q:
+            q, have_q = _closest_point(tm, entries, k, x, y, z, lz), True
         q2 = _closest_point(tm, entries, k2, x, y, z, lz)
         if ((q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 <= tol2
                 and _local_minimum(tm, entries, feature, k2, lo, hi, x, y, z, lz, tol2)):
