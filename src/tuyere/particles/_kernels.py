@@ -890,9 +890,12 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
             lj = rj - 0.5 * dn
             wxj, wyj, wzj = omg[j, 0], omg[j, 1], omg[j, 2]
             imj, iij = inv_m[j], inv_i[j]
+            # each body's own guard only where the law reads it (two divisions a contact that LLVM did not
+            # sink into the law's branch: the pair loop ~8 % faster without them)
+            own = law.own_spin != 0.0
             red = Reduced(ri0 * rj / rsum, ri0, rj, 1.0 / (imi + imj), dt * (lj * iij - li * iii),
-                          idt / (ri0 * iii + rj * iij),
-                          -dt * li * iii, -dt * lj * iij, idt / (ri0 * iii), idt / (rj * iij))
+                          idt / (ri0 * iii + rj * iij), -dt * li * iii, -dt * lj * iij,
+                          idt / (ri0 * iii) if own else 0.0, idt / (rj * iij) if own else 0.0)
             f, cr, rr, rrj, s = contact(
                 dn, n, (vxi - vel[j, 0], vyi - vel[j, 1], vzi - vel[j, 2]),
                 (li * wxi + lj * wxj, li * wyi + lj * wyj, li * wzi + lj * wzj),
