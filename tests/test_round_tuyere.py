@@ -107,3 +107,22 @@ def test_a_stress_free_tuyere_is_frictionless_square_or_round():
         meshes = {m.name: (m.friction, m.rolling_friction) for m in case_meshes(case, "settle")}
         tuyere = walls.get("tuyere", meshes.get("tuyere"))
         assert tuyere == (0.0, 0.0) and walls["left"] == walls["floor"] == material
+
+
+def test_the_charge_is_clear_of_the_round_tuyere():
+    """The packing keeps every sphere of cold-model-round's charge off and out of the pipe's closed cylinder
+    (it once took only the ``[[walls.mesh]]`` into account, and 67 of the 43 000 spheres were packed inside
+    the pipe, where they stayed through the settle): no centre within R_o + R of the axis over the pipe's
+    length, or within R of the tip's disk."""
+    from tuyere.particles.packing import pack
+
+    case = load_case("cold-model-round")
+    t, d = case.tuyere, case.domain
+    state = pack(case)
+    p, r = state.position, state.radius
+    rho = np.hypot(p[:, 1] - t.axis_height, p[:, 2] - 0.5 * d.thickness)
+    along = p[:, 0] <= t.protrusion
+    assert state.count == case.particles.count
+    assert np.all(rho[along] >= t.outer / 2 + r[along])
+    tip = ~along & (rho < t.outer / 2)
+    assert np.all(p[tip, 0] - t.protrusion >= r[tip])

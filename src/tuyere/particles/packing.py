@@ -65,8 +65,9 @@ def _sites(case: Case, gap: float):
         out.append(g)
     sites = np.concatenate(out)
     sites = sites[_tuyere_gap(case, sites) >= clear]
-    if case.walls.mesh:
-        sites = sites[clear_of_meshes(case_meshes(case, "settle"), sites, clear, _period(case))]
+    meshes = case_meshes(case, "settle")  # the [[walls.mesh]] and a round tuyere's closed cylinder
+    if meshes:
+        sites = sites[clear_of_meshes(meshes, sites, clear, _period(case))]
     return sites, jit
 
 
