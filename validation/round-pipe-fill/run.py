@@ -177,6 +177,7 @@ def run_tuyere(work: Path, seed: int) -> None:
     from tuyere.particles.checkpoint import save_state
     from tuyere.particles.packing import pack
     from tuyere.particles.settle import settle
+    from tuyere.particles.state import kinetic_energy
 
     case = load_case(seed)
     folder = seed_dir(work, seed)
@@ -184,8 +185,16 @@ def run_tuyere(work: Path, seed: int) -> None:
     ch = np.load(folder / "charge.npz")
     assert np.array_equal(state.position[np.argsort(state.ids)], ch["position"])
     t0 = time.perf_counter()
-    state, info = settle(case, state)
+    log = open(folder / "tuyere-settle.log", "w")
+
+    def progress(s):  # one line a chunk: simulated time, KE per sphere, wall time
+        ke = kinetic_energy(s) / s.n_bodies
+        log.write(f"{s.time:.6f} {ke:.6e} {time.perf_counter() - t0:.1f}\n")
+        log.flush()
+
+    state, info = settle(case, state, callback=progress)
     wall = time.perf_counter() - t0
+    log.close()
     save_state(folder / "tuyere-bed.h5", state)
     info = {k: v for k, v in info.items() if k != "kinetic_energy_history"} | {
         "kinetic_energy_history": info["kinetic_energy_history"], "wall_s": wall}
@@ -354,6 +363,7 @@ def analyse(work: Path, seeds) -> dict:
             results["beds"][f"liggghts-s{seed}"] = f
         if (folder / "bench.json").is_file():
             results.setdefault("bench", {})[f"s{seed}"] = json.loads((folder / "bench.json").read_text())
+    results["comparison"] = compare(results["beds"], seeds)
     results["pipe_stl"] = pipe_figures(seed_dir(work, seeds[0]) / "pipe.stl")
     version = subprocess.run(["dpkg-query", "-W", "-f", "${Version}", "liggghts"], capture_output=True, text=True).stdout
     results["versions"] = {"tuyere": __version__, "liggghts": f"LIGGGHTS-PUBLIC 3.8.0 (Debian {version})",
@@ -365,6 +375,54 @@ def analyse(work: Path, seeds) -> dict:
     table(results)
     print(f"wrote {out}")
     return results
+
+
+#: the figures compared, each a scalar of `figures`
+COMPARED = ("bed_height_m", "bed_height_count_m", "solid_fraction_bulk", "solid_fraction_core",
+            "solid_fraction_under_pipe", "solid_fraction_pipe_band", "solid_fraction_tip_front", "mean_coordination",
+            "stage1_end_s", "settle_sim_time_s")
+
+
+def compare(beds: dict, seeds) -> dict:
+    """Per figure: each code's mean and sample s.d. over the seeds it has, the difference of the means
+    (LIGGGHTS - tuyere) and its standard error sqrt(s_t^2/n_t + s_L^2/n_L), the paired differences (the same
+    charge, seed by seed) and their mean; and the vertical profile's largest and mean |difference| over the
+    10 mm slabs of the bed (0.01 .. 0.36 m) against the slabs' seed-to-seed s.d."""
+    out = {}
+    both = [s for s in seeds if f"tuyere-s{s}" in beds and f"liggghts-s{s}" in beds]
+    for key in COMPARED:
+        t = np.array([beds[f"tuyere-s{s}"][key] for s in seeds if f"tuyere-s{s}" in beds], float)
+        lg = np.array([beds[f"liggghts-s{s}"][key] for s in seeds if f"liggghts-s{s}" in beds], float)
+        if not len(t) or not len(lg):
+            continue
+        sd = lambda a: float(np.std(a, ddof=1)) if len(a) > 1 else float("nan")
+        se = math.sqrt((sd(t) ** 2 / len(t) if len(t) > 1 else 0) + (sd(lg) ** 2 / len(lg) if len(lg) > 1 else 0))
+        paired = [beds[f"liggghts-s{s}"][key] - beds[f"tuyere-s{s}"][key] for s in both]
+        out[key] = {"tuyere": t.tolist(), "liggghts": lg.tolist(), "tuyere_mean": float(t.mean()),
+                    "tuyere_sd": sd(t), "liggghts_mean": float(lg.mean()), "liggghts_sd": sd(lg),
+                    "difference": float(lg.mean() - t.mean()), "difference_se": se,
+                    "relative_difference": float(lg.mean() / t.mean() - 1),
+                    "paired_differences": paired}
+    prof = {}
+    for code in ("tuyere", "liggghts"):
+        rows = [beds[f"{code}-s{s}"] for s in seeds if f"{code}-s{s}" in beds]
+        if rows:
+            n = min(len(r["profile_phi"]) for r in rows)
+            prof[code] = np.array([r["profile_phi"][:n] for r in rows])
+            y = np.array(rows[0]["profile_y_m"][:n])
+    if len(prof) == 2:
+        n = min(prof["tuyere"].shape[1], prof["liggghts"].shape[1])
+        sel = (y[:n] > 0.01) & (y[:n] < 0.36)
+        diff = prof["liggghts"][:, :n].mean(0) - prof["tuyere"][:, :n].mean(0)
+        spread = np.concatenate([prof["tuyere"][:, :n], prof["liggghts"][:, :n]])
+        sd = np.std(prof["tuyere"][:, :n], 0, ddof=1) if len(prof["tuyere"]) > 1 else np.full(n, np.nan)
+        out["profile"] = {"y_m": y[:n][sel].tolist(), "tuyere_mean": prof["tuyere"][:, :n].mean(0)[sel].tolist(),
+                          "liggghts_mean": prof["liggghts"][:, :n].mean(0)[sel].tolist(),
+                          "difference": diff[sel].tolist(), "max_abs_difference": float(np.abs(diff[sel]).max()),
+                          "mean_difference": float(diff[sel].mean()),
+                          "tuyere_seed_sd_per_slab_median": float(np.nanmedian(sd[sel])),
+                          "all_beds_sd_per_slab_median": float(np.median(np.std(spread, 0, ddof=1)[sel]))}
+    return out
 
 
 def _stage1_end(info) -> float | None:
