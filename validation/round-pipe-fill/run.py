@@ -415,7 +415,7 @@ def compare(beds: dict, seeds) -> dict:
         sel = (y[:n] > 0.01) & (y[:n] < 0.36)
         diff = prof["liggghts"][:, :n].mean(0) - prof["tuyere"][:, :n].mean(0)
         spread = np.concatenate([prof["tuyere"][:, :n], prof["liggghts"][:, :n]])
-        sd = np.std(prof["tuyere"][:, :n], 0, ddof=1) if len(prof["tuyere"]) > 1 else np.full(n, np.nan)
+        sd = np.std(prof["tuyere"][:, :n], 0, ddof=1) if len(prof["tuyere"]) > 1 else np.zeros(n)
         out["profile"] = {"y_m": y[:n][sel].tolist(), "tuyere_mean": prof["tuyere"][:, :n].mean(0)[sel].tolist(),
                           "liggghts_mean": prof["liggghts"][:, :n].mean(0)[sel].tolist(),
                           "difference": diff[sel].tolist(), "max_abs_difference": float(np.abs(diff[sel]).max()),
@@ -455,9 +455,42 @@ def table(results) -> None:
         print(k.ljust(28) + "".join((f"{x:14.4f}" if isinstance(x, float) else str(x).rjust(14)) for x in row))
 
 
+LABELS = {"bed_height_m": ("bed height (solid fraction halves), mm", 1e3, 1),
+          "bed_height_count_m": ("bed height (count per layer halves), mm", 1e3, 1),
+          "solid_fraction_bulk": ("solid fraction, bulk (`bed_statistics`)", 1, 4),
+          "solid_fraction_core": ("solid fraction, core", 1, 4),
+          "solid_fraction_under_pipe": ("solid fraction under the pipe (shadow)", 1, 4),
+          "solid_fraction_pipe_band": ("solid fraction round the pipe (band)", 1, 4),
+          "solid_fraction_tip_front": ("solid fraction in front of the tip", 1, 4),
+          "mean_coordination": ("mean coordination number", 1, 3),
+          "stage1_end_s": ("end of the fill stage, s", 1, 3),
+          "settle_sim_time_s": ("settled at, s", 1, 3)}
+
+
+def markdown(results) -> str:
+    """The README's table from results.json: per figure each code's seeds, mean +- s.d., the difference of the
+    means +- its standard error, and the paired differences."""
+    c = results["comparison"]
+    rows = ["| figure | tuyere, seeds " + ", ".join(map(str, results["seeds"])) + " | mean ± s.d. | LIGGGHTS, seeds "
+            + ", ".join(map(str, results["seeds"])) + " | mean ± s.d. | LIGGGHTS − tuyere ± s.e. | paired (same charge) |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for key, (label, f, nd) in LABELS.items():
+        if key not in c:
+            continue
+        e = c[key]
+        fm = lambda x: f"{x * f:.{nd}f}"
+        pm = lambda m, sd: fm(m) + ("" if math.isnan(sd) else f" ± {fm(sd)}")
+        rows.append(f"| {label} | {', '.join(map(fm, e['tuyere']))} | {pm(e['tuyere_mean'], e['tuyere_sd'])} | "
+                    f"{', '.join(map(fm, e['liggghts']))} | {pm(e['liggghts_mean'], e['liggghts_sd'])} | "
+                    f"{e['difference'] * f:+.{nd}f} ± {fm(e['difference_se'])} | "
+                    f"{', '.join(f'{x * f:+.{nd}f}' for x in e['paired_differences'])} |")
+    return "\n".join(rows)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--stage", choices=["all", "prepare", "liggghts", "tuyere", "bench", "analyse"], default="all")
+    ap.add_argument("--stage", choices=["all", "prepare", "liggghts", "tuyere", "bench", "analyse", "table"],
+                    default="all")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--work", type=Path, default=HERE / "runs")
     ap.add_argument("--bench-steps", type=int, default=1000)
@@ -475,6 +508,9 @@ def main(argv=None) -> None:
             run_tuyere(a.work, seed)
     if a.stage in ("all", "analyse"):
         analyse(a.work, a.seeds)
+    if a.stage == "table":  # the README's table from results.json
+        out = HERE / "results.json" if a.work == HERE / "runs" else a.work / "results.json"
+        print(markdown(json.loads(out.read_text())))
 
 
 if __name__ == "__main__":
