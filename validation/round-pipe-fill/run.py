@@ -402,7 +402,8 @@ def compare(beds: dict, seeds) -> dict:
                     "tuyere_sd": sd(t), "liggghts_mean": float(lg.mean()), "liggghts_sd": sd(lg),
                     "difference": float(lg.mean() - t.mean()), "difference_se": se,
                     "relative_difference": float(lg.mean() / t.mean() - 1),
-                    "paired_differences": paired}
+                    "paired_differences": paired, "paired_mean": float(np.mean(paired)) if paired else None,
+                    "paired_se": float(np.std(paired, ddof=1) / math.sqrt(len(paired))) if len(paired) > 1 else None}
     prof = {}
     for code in ("tuyere", "liggghts"):
         rows = [beds[f"{code}-s{s}"] for s in seeds if f"{code}-s{s}" in beds]
@@ -472,8 +473,8 @@ def markdown(results) -> str:
     means +- its standard error, and the paired differences."""
     c = results["comparison"]
     rows = ["| figure | tuyere, seeds " + ", ".join(map(str, results["seeds"])) + " | mean ± s.d. | LIGGGHTS, seeds "
-            + ", ".join(map(str, results["seeds"])) + " | mean ± s.d. | LIGGGHTS − tuyere ± s.e. | paired (same charge) |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
+            + ", ".join(map(str, results["seeds"])) + " | mean ± s.d. | LIGGGHTS − tuyere ± s.e. | paired differences (same charge) | their mean ± s.e. |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for key, (label, f, nd) in LABELS.items():
         if key not in c:
             continue
@@ -483,7 +484,20 @@ def markdown(results) -> str:
         rows.append(f"| {label} | {', '.join(map(fm, e['tuyere']))} | {pm(e['tuyere_mean'], e['tuyere_sd'])} | "
                     f"{', '.join(map(fm, e['liggghts']))} | {pm(e['liggghts_mean'], e['liggghts_sd'])} | "
                     f"{e['difference'] * f:+.{nd}f} ± {fm(e['difference_se'])} | "
-                    f"{', '.join(f'{x * f:+.{nd}f}' for x in e['paired_differences'])} |")
+                    f"{', '.join(f'{x * f:+.{nd}f}' for x in e['paired_differences'])} | "
+                    + (f"{e['paired_mean'] * f:+.{nd}f} ± {fm(e['paired_se'])} |" if e.get("paired_se") is not None
+                       else "— |"))
+    return "\n".join(rows)
+
+
+def markdown_profile(results, bands=(0.01, 0.04, 0.06, 0.10, 0.15, 0.20, 0.25, 0.30, 0.36)) -> str:
+    """The vertical profile's table: the 10 mm slabs' solid fraction (seed means) averaged in height bands."""
+    pr = results["comparison"]["profile"]
+    y, t, lg = (np.array(pr[k]) for k in ("y_m", "tuyere_mean", "liggghts_mean"))
+    rows = ["| y (mm) | tuyere | LIGGGHTS | LIGGGHTS − tuyere |", "| --- | --- | --- | --- |"]
+    for a, b in zip(bands[:-1], bands[1:]):
+        m = (y > a) & (y < b)
+        rows.append(f"| {a * 1e3:.0f}–{b * 1e3:.0f} | {t[m].mean():.4f} | {lg[m].mean():.4f} | {lg[m].mean() - t[m].mean():+.4f} |")
     return "\n".join(rows)
 
 
@@ -510,7 +524,8 @@ def main(argv=None) -> None:
         analyse(a.work, a.seeds)
     if a.stage == "table":  # the README's table from results.json
         out = HERE / "results.json" if a.work == HERE / "runs" else a.work / "results.json"
-        print(markdown(json.loads(out.read_text())))
+        res = json.loads(out.read_text())
+        print(markdown(res) + "\n\n" + markdown_profile(res))
 
 
 if __name__ == "__main__":
