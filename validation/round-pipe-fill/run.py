@@ -269,13 +269,16 @@ def regions(case) -> dict:
       the pour reaches only by sideways rolling;
     pipe_band: x 0 .. protrusion + 3d, y within 3d of the pipe's surface (axis +- (R_o + 3d)), the pipe's own
       volume taken out: the beads round the pipe and in front of its tip, where the raceway opens;
-    tip_front: x protrusion .. protrusion + 3d, y axis +- (R_o + 3d): just in front of the tip."""
+    tip_front: x protrusion .. protrusion + 3d, y axis +- (R_o + 3d): just in front of the tip;
+    control_band: x 100 .. 160 mm at the band's height, far from the pipe and the side walls: how far two
+      codes' beds differ in a box of that size where the pipe plays no part."""
     t, d = case.tuyere, case.particles.diameter
     ro = t.outer / 2
     return {
         "under_pipe": (0.0, t.protrusion, 0.0, t.axis_height - ro),
         "pipe_band": (0.0, t.protrusion + 3 * d, t.axis_height - ro - 3 * d, t.axis_height + ro + 3 * d),
         "tip_front": (t.protrusion, t.protrusion + 3 * d, t.axis_height - ro - 3 * d, t.axis_height + ro + 3 * d),
+        "control_band": (0.10, 0.16, t.axis_height - ro - 3 * d, t.axis_height + ro + 3 * d),
     }
 
 
@@ -379,7 +382,8 @@ def analyse(work: Path, seeds) -> dict:
 
 #: the figures compared, each a scalar of `figures`
 COMPARED = ("bed_height_m", "bed_height_count_m", "solid_fraction_bulk", "solid_fraction_core",
-            "solid_fraction_under_pipe", "solid_fraction_pipe_band", "solid_fraction_tip_front", "mean_coordination",
+            "solid_fraction_under_pipe", "solid_fraction_pipe_band", "solid_fraction_tip_front",
+            "solid_fraction_control_band", "mean_coordination",
             "stage1_end_s", "settle_sim_time_s")
 
 
@@ -447,7 +451,8 @@ def _cpu() -> str:
 
 def table(results) -> None:
     keys = ["bed_height_m", "bed_height_count_m", "solid_fraction_bulk", "solid_fraction_core", "solid_fraction_core_sem",
-            "solid_fraction_under_pipe", "solid_fraction_pipe_band", "solid_fraction_tip_front", "mean_coordination",
+            "solid_fraction_under_pipe", "solid_fraction_pipe_band", "solid_fraction_tip_front",
+            "solid_fraction_control_band", "mean_coordination",
             "stage1_end_s", "settle_sim_time_s", "wall_s"]
     beds = results["beds"]
     print("figure".ljust(28) + "".join(name.rjust(14) for name in beds))
@@ -463,6 +468,7 @@ LABELS = {"bed_height_m": ("bed height (solid fraction halves), mm", 1e3, 1),
           "solid_fraction_under_pipe": ("solid fraction under the pipe (shadow)", 1, 4),
           "solid_fraction_pipe_band": ("solid fraction round the pipe (band)", 1, 4),
           "solid_fraction_tip_front": ("solid fraction in front of the tip", 1, 4),
+          "solid_fraction_control_band": ("solid fraction, control box at the band's height (x 100–160 mm)", 1, 4),
           "mean_coordination": ("mean coordination number", 1, 3),
           "stage1_end_s": ("end of the fill stage, s", 1, 3),
           "settle_sim_time_s": ("settled at, s", 1, 3)}
