@@ -345,7 +345,11 @@ def log_times(log: Path) -> dict:
 def analyse(work: Path, seeds) -> dict:
     from tuyere import __version__
 
-    results = {"case": PRESET, "seeds": list(seeds), "beds": {}}
+    c1 = load_case(seeds[0])
+    results = {"case": PRESET, "seeds": list(seeds), "case_values": c1.model_dump(mode="json"),
+               "liggghts_params": liggghts_values(c1, seeds[0], c1.particles.count),
+               "charge": "tuyere's pack(case) for each seed, written to cloud.data and read by LIGGGHTS (read_data)",
+               "beds": {}}
     for seed in seeds:
         case = load_case(seed)
         folder = seed_dir(work, seed)
