@@ -489,8 +489,8 @@ def markdown(results) -> str:
         if key not in c:
             continue
         e = c[key]
-        fm = lambda x: f"{x * f:.{nd}f}"
-        pm = lambda m, sd: fm(m) + ("" if math.isnan(sd) else f" ± {fm(sd)}")
+        fm = lambda x, f=f, nd=nd: f"{x * f:.{nd}f}"
+        pm = lambda m, sd, fm=fm: fm(m) + ("" if math.isnan(sd) else f" ± {fm(sd)}")
         rows.append(f"| {label} | {', '.join(map(fm, e['tuyere']))} | {pm(e['tuyere_mean'], e['tuyere_sd'])} | "
                     f"{', '.join(map(fm, e['liggghts']))} | {pm(e['liggghts_mean'], e['liggghts_sd'])} | "
                     f"{e['difference'] * f:+.{nd}f} ± {fm(e['difference_se'])} | "
