@@ -1048,57 +1048,40 @@ def _owns(tri, t, v):
 
 
 @njit(inline="always", **_OPT)
-def _closest_point(tm, entries, k, x, y, z, lz):
-    """The closest point q = x - d n of entry k's triangle to the centre (x, y, z), in the mesh's rest frame."""
-    t = entries[k] % tm[0].shape[0]
-    c = _in_mesh_frame(tm, t, entries[k], x, y, z, lz)
-    d, n, _, _, _ = _triangle_gap(tm, t, c)
-    return c[0] - d * n[0], c[1] - d * n[1], c[2] - d * n[2]
-
-
-@njit(inline="always", **_OPT)
-def _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+def _local_minimum(tri, ntri, entries, feature, points, k, lo, hi, tol2):
     """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
     the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
-    sqrt(tol2)). A face contact is one."""
-    tri = tm[0]
-    ntri = tri.shape[0]
+    sqrt(tol2)). A face contact is one. ``points[k - lo, :3]``: entry k's closest point in its mesh's rest
+    frame (`_mesh_contacts`)."""
     kind, f1, f2, g = feature[k, 0], feature[k, 1], feature[k, 2], entries[k] // ntri
     if kind == _FACE:
         return True
-    q, have_q = (0.0, 0.0, 0.0), False  # k's point, taken at the first other owner (none: no work)
     for k2 in range(lo, hi):
         t2 = entries[k2] % ntri
         if k2 == k or entries[k2] // ntri != g or not _owns(tri, t2, f1) or (kind == _EDGE and not _owns(tri, t2, f2)):
             continue
-        if not have_q:
-            q, have_q = _closest_point(tm, entries, k, x, y, z, lz), True
-        q2 = _closest_point(tm, entries, k2, x, y, z, lz)
-        if (q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 > tol2:
+        if ((points[k2 - lo, 0] - points[k - lo, 0]) ** 2 + (points[k2 - lo, 1] - points[k - lo, 1]) ** 2
+                + (points[k2 - lo, 2] - points[k - lo, 2]) ** 2 > tol2):
             return False
     return True
 
 
 @njit(inline="always", **_OPT)
-def _counted(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+def _counted(tri, ntri, entries, feature, points, k, lo, hi, tol2):
     """Contact k of a particle's row lo:hi counts: its closest point is a local minimum of the distance
     over the surface (`_local_minimum`), and no earlier such contact of the row has the same point (the
     same edge seen from both its triangles, a vertex from all of its own, a point on the edge of two
     coplanar faces). So a sphere pressed into a flat triangulated surface touches it once, not once more
     on each edge and vertex inside its contact disc."""
-    ntri = tm[0].shape[0]
-    if not _local_minimum(tm, entries, feature, k, lo, hi, x, y, z, lz, tol2):
+    if not _local_minimum(tri, ntri, entries, feature, points, k, lo, hi, tol2):
         return False
     g = entries[k] // ntri
-    q, have_q = (0.0, 0.0, 0.0), False  # k's point, taken at the first earlier contact (none: no work)
     for k2 in range(lo, k):
         if feature[k2, 0] == _APART or entries[k2] // ntri != g:
             continue
-        if not have_q:
-            q, have_q = _closest_point(tm, entries, k, x, y, z, lz), True
-        q2 = _closest_point(tm, entries, k2, x, y, z, lz)
-        if ((q2[0] - q[0]) ** 2 + (q2[1] - q[1]) ** 2 + (q2[2] - q[2]) ** 2 <= tol2
-                and _local_minimum(tm, entries, feature, k2, lo, hi, x, y, z, lz, tol2)):
+        if ((points[k2 - lo, 0] - points[k - lo, 0]) ** 2 + (points[k2 - lo, 1] - points[k - lo, 1]) ** 2
+                + (points[k2 - lo, 2] - points[k - lo, 2]) ** 2 <= tol2
+                and _local_minimum(tri, ntri, entries, feature, points, k2, lo, hi, tol2)):
             return False
     return True
 
@@ -1125,18 +1108,22 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
     wi = _row(omg, i)
     reach = walls.reach
     tol2 = (1e-9 * R) ** 2  # closest points this close are one (round-off at a region's boundary: ~1e-16 R)
-    ntri = tm[0].shape[0]
+    tri = tm[0]
+    ntri = tri.shape[0]
+    # each entry's gap, normal and closest point q = x - d n (in its mesh's rest frame), once a step
+    gap = np.empty((hi - lo, 7))
     for k in range(lo, hi):
         t = entries[k] % ntri
         x = _in_mesh_frame(tm, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
-        d, _, kind, f1, f2 = _triangle_gap(tm, t, x)
+        d, n, kind, f1, f2 = _triangle_gap(tm, t, x)
+        gap[k - lo, 0], gap[k - lo, 1], gap[k - lo, 2] = x[0] - d * n[0], x[1] - d * n[1], x[2] - d * n[2]
+        gap[k - lo, 3], gap[k - lo, 4], gap[k - lo, 5], gap[k - lo, 6] = d, n[0], n[1], n[2]
         if R - d <= -reach:
             feature[k, 0] = _APART
         else:
             feature[k, 0], feature[k, 1], feature[k, 2] = kind, f1, f2
     for k in range(lo, hi):
-        feature[k, 3] = feature[k, 0] != _APART and _counted(tm, entries, feature, k, lo, hi, pos[i, 0],
-                                                             pos[i, 1], pos[i, 2], lz, tol2)
+        feature[k, 3] = feature[k, 0] != _APART and _counted(tri, ntri, entries, feature, gap, k, lo, hi, tol2)
     if only < 0:
         for k in range(lo, hi):
             if feature[k, 3] == 0 or shear[k, 0] != 0.0 or shear[k, 1] != 0.0 or shear[k, 2] != 0.0:
@@ -1156,8 +1143,7 @@ def _mesh_contacts(p, nl, mesh, walls, i, lz, dt, dt_inc, only):
         m = owner[t]
         if feature[k, 3] == 0 or (only >= 0 and m != only):
             continue
-        x = _in_mesh_frame(tm, t, entries[k], pos[i, 0], pos[i, 1], pos[i, 2], lz)
-        d, n, _, _, _ = _triangle_gap(tm, t, x)
+        d, n = gap[k - lo, 3], (gap[k - lo, 4], gap[k - lo, 5], gap[k - lo, 6])
         dn = R - d
         li = R - 0.5 * dn
         red = Reduced(R, R, math.inf, mass, -dt * li / inertia, inertia / (dt * R), 0.0, 0.0, 0.0, 0.0)
