@@ -553,3 +553,44 @@ def test_level_sizes_compile_the_replicates_and_opening_dtype():
     for j, k in enumerate(ks):
         rows, cols = np.nonzero(_void(counts >= k, tip, 2.0, seed, "mouth"))
         assert rows.size > 0 and list(got[j]) == [rows.size, cols.max(), rows.min(), rows.max()]
+
+
+_ONE_COMPILE_EACH = r"""
+import numpy as np
+from collections import Counter
+from numba.core import event
+count = Counter()
+class Compiles(event.Listener):
+    def on_start(self, ev):
+        pass
+    def on_end(self, ev):
+        f = ev.data["dispatcher"].py_func
+        if f.__module__.startswith("tuyere"):
+            count[f.__qualname__] += 1
+event.register("numba:compile", Compiles())
+from tuyere.morphology.measure import default_seed_radius, open_counts, pick_void
+from tuyere.morphology.uncertainty import level_sizes, replicate_sizes
+yy, xx = np.mgrid[:60, :80]
+frames = np.array([np.hypot(xx - 8, yy - 30) < 10 + 2 * t for t in range(6)])
+counts, seed, tip = frames.sum(axis=0), default_seed_radius(2.0), (5.0, 30.0)
+pick_void(frames[3], tip, seed_radius=seed)
+open_counts(counts, 2.0)
+level_sizes(counts, [1, 3], origin=(0, 0), tip=tip, pore_radius=2.0, seed_radius=seed)
+replicate_sizes(frames, np.ones((2, 6), np.int32), [1, 3], origin=(0, 0), tip=tip, pore_radius=2.0, seed_radius=seed)
+print({k: n for k, n in count.items() if n > 1})
+"""
+
+
+def test_the_void_measures_compile_each_kernel_once(tmp_path):
+    """From an empty numba cache, a pick, the opened counts, the level sizes and the replicates compile each
+    morphology kernel and helper once: no second dtype (int16 counts throughout) and no literal-argument
+    twin of the inner helpers (each twin costs a first run a compile)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", _ONE_COMPILE_EACH], env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "{}"

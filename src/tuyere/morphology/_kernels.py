@@ -465,7 +465,8 @@ def pick_runs(mask, fill, tip_col, tip_row, seed_radius, seed2, mouth, want_larg
     cmax = np.empty(cap, np.int64)
     rmin = np.empty(cap, np.int64)
     rmax = np.empty(cap, np.int64)
-    _component_stats(n, fill, start, end, row, white, parent, border, 0, 0, tip_col, tip_row,
+    origin = np.int64(0)  # (not the literal 0: the inner helpers then compile once for both callers)
+    _component_stats(n, fill, start, end, row, white, parent, border, origin, origin, tip_col, tip_row,
                      size, gap2, cmax, rmin, rmax)
     cmin = np.full(cap, w, np.int64)
     if want_largest:
@@ -482,7 +483,7 @@ def pick_runs(mask, fill, tip_col, tip_row, seed_radius, seed2, mouth, want_larg
     for i in range(n):
         if not white[i] or parent[i] != i:
             continue
-        counted, seeded = _counted(i, size, gap2, cmax, 0, tip_col, seed_radius, seed2, mouth)
+        counted, seeded = _counted(i, size, gap2, cmax, origin, tip_col, seed_radius, seed2, mouth)
         keep[i] = counted
         if counted:
             gap_min = min(gap_min, gap2[i])
@@ -537,13 +538,14 @@ def level_void_sizes(opened, thresholds, row0, col0, tip_col, tip_row, seed_radi
     rmin = np.empty(cap, np.int64)
     rmax = np.empty(cap, np.int64)
     mask = np.empty((h, w), np.bool_)
+    fill = np.bool_(True)  # a bool, not the literal True: the helpers compile once for this and `pick_runs`
     for j in range(thresholds.shape[0]):
         k = thresholds[j]
         for r in range(h):
             for c in range(w):
                 mask[r, c] = opened[r, c] >= k
-        n = _label_runs(mask, True, start, end, row, white, parent, first, border)
-        _component_stats(n, True, start, end, row, white, parent, border, row0, col0, tip_col, tip_row,
+        n = _label_runs(mask, fill, start, end, row, white, parent, first, border)
+        _component_stats(n, fill, start, end, row, white, parent, border, row0, col0, tip_col, tip_row,
                          size, gap2, cmax, rmin, rmax)
         pixels = 0
         max_col = -1
