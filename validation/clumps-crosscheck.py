@@ -56,6 +56,9 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from liggghts_dump import read_dump  # noqa: E402
+
 CASE = HERE / "clumps-crosscheck.toml"
 LIGGGHTS = HERE / "liggghts-multisphere"
 YADE = HERE / "yade" / "clumps.py"
@@ -158,15 +161,6 @@ def clump_state(case, sub_position, sub_radius, owner, *, n_walls: int):
         share=np.tile(t.sub_volumes, nb), start=np.arange(nb + 1) * s, inertia=np.tile(t.principal_inertia, (nb, 1)),
         density=case.particles.density, n_walls=n_walls)
     return state, shape_err
-
-
-def read_dump(path: Path) -> dict:
-    """A LIGGGHTS ``dump custom`` of one frame: columns by name."""
-    lines = path.read_text().splitlines()
-    head = next(i for i, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    names = lines[head].split()[2:]
-    data = np.loadtxt(lines[head + 1:], ndmin=2)
-    return {name: data[:, k] for k, name in enumerate(names)}
 
 
 def heap_angle(position, radius, box_x: float, d: float) -> dict:

@@ -34,6 +34,9 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+from liggghts_dump import read_dump  # noqa: E402
+
 DECKS = HERE / "liggghts"
 PRESET = "cold-model-round"
 
@@ -233,15 +236,6 @@ def bench(work: Path, seed: int, steps: int) -> dict:
 
 
 # ----------------------------------------------------------------- the figures
-
-def read_dump(path: Path) -> dict:
-    """A LIGGGHTS ``dump custom`` of one frame: columns by name."""
-    lines = path.read_text().splitlines()
-    head = next(i for i, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    names = lines[head].split()[2:]
-    data = np.loadtxt(lines[head + 1:], ndmin=2)
-    return {name: data[:, k] for k, name in enumerate(names)}
-
 
 def liggghts_state(case, path: Path):
     from tuyere.particles.state import ParticleState

@@ -17,8 +17,8 @@ cell-sorted order) closer than R_i + R_j + skin at the last build:
 ``offsets`` (N+1,) int64, ``neighbours`` (capacity,) int32, ``shear``
 (capacity, 3) the tangential spring of each listed pair (m); wall contacts
 keep their spring per particle and wall in ``wall_shear`` (N, W, 3); mesh
-walls list the triangles within skin of each particle in a second CSR list
-(``mesh_offsets``, ``mesh_entries``, ``mesh_shear``: a spring per particle and
+walls list the triangles each particle can reach before the next build in a
+second CSR list (``mesh_offsets``, ``mesh_entries``, ``mesh_shear``: a spring per particle and
 triangle), rebuilt with the pairs (`_near_mesh`, `_mesh_contacts`). Without
 meshes ``System.mesh`` is None, and the ``mesh is not None`` branches are pruned
 at compile time: such a run never compiles the mesh path.
@@ -174,12 +174,11 @@ class Walls(NamedTuple):
 
 class Mesh(NamedTuple):
     """Triangle-mesh walls (`tuyere.particles.mesh`): all meshes' triangles, their materials and motion,
-    and a cell grid over the triangles in their rest frame (a mesh sits at its vertices + u t)."""
+    and a cell grid over the triangles in their rest frame (a mesh sits at its corners + u t)."""
 
-    vertices: np.ndarray          # (V, 3) m, at t = 0
-    triangles: np.ndarray         # (T, 3) int64, vertex indices, counter-clockwise seen from the normal's side
+    triangles: np.ndarray         # (T, 3) int64, vertex indices (the features), counter-clockwise from the normal
     normal: np.ndarray            # (T, 3) unit normals
-    corners: np.ndarray           # (T, 9) m, each triangle's vertices a, b, c in a row (no index to follow)
+    corners: np.ndarray           # (T, 9) m, each triangle's vertices a, b, c at t = 0 in a row (no index to follow)
     owner: np.ndarray             # (T,) int64, the mesh of each triangle
     friction: np.ndarray          # (M,) mu_s
     rolling_friction: np.ndarray  # (M,) mu_r
@@ -854,6 +853,9 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
     offsets, nbr, shear, chunk, span = nl.offsets, nl.neighbours, nl.shear, nl.chunk, nl.span
     fbuf, tbuf = work.force_buffer, work.torque_buffer
     idt = 1.0 / dt
+    # each body's own rolling guard only where the law reads it (two divisions a contact that LLVM did not
+    # sink into the law's branch: the pair loop ~8 % faster without them)
+    own = law.own_spin != 0.0
     lo, hi, top = chunk[c], chunk[c + 1], span[c]
     for q in range(lo, top):
         for k in range(3):
@@ -890,9 +892,6 @@ def _pair_chunk(p, nl, work, c, law, lz, dt, dt_inc):
             lj = rj - 0.5 * dn
             wxj, wyj, wzj = omg[j, 0], omg[j, 1], omg[j, 2]
             imj, iij = inv_m[j], inv_i[j]
-            # each body's own guard only where the law reads it (two divisions a contact that LLVM did not
-            # sink into the law's branch: the pair loop ~8 % faster without them)
-            own = law.own_spin != 0.0
             red = Reduced(ri0 * rj / rsum, ri0, rj, 1.0 / (imi + imj), dt * (lj * iij - li * iii),
                           idt / (ri0 * iii + rj * iij), -dt * li * iii, -dt * lj * iij,
                           idt / (ri0 * iii) if own else 0.0, idt / (rj * iij) if own else 0.0)
@@ -1048,6 +1047,13 @@ def _owns(tri, t, v):
 
 
 @njit(inline="always", **_OPT)
+def _apart2(points, a, b):
+    """Squared distance between the closest points of rows a and b of a row scratch (`_mesh_contacts`)."""
+    return ((points[a, 0] - points[b, 0]) ** 2 + (points[a, 1] - points[b, 1]) ** 2
+            + (points[a, 2] - points[b, 2]) ** 2)
+
+
+@njit(inline="always", **_OPT)
 def _local_minimum(tri, ntri, entries, feature, points, k, lo, hi, tol2):
     """Entry k's closest point q is a local minimum of the distance over the surface: every triangle of
     the row (the same z image) owning k's edge or vertex has its own closest point at q too (within
@@ -1060,8 +1066,7 @@ def _local_minimum(tri, ntri, entries, feature, points, k, lo, hi, tol2):
         t2 = entries[k2] % ntri
         if k2 == k or entries[k2] // ntri != g or not _owns(tri, t2, f1) or (kind == _EDGE and not _owns(tri, t2, f2)):
             continue
-        if ((points[k2 - lo, 0] - points[k - lo, 0]) ** 2 + (points[k2 - lo, 1] - points[k - lo, 1]) ** 2
-                + (points[k2 - lo, 2] - points[k - lo, 2]) ** 2 > tol2):
+        if _apart2(points, k2 - lo, k - lo) > tol2:
             return False
     return True
 
@@ -1079,8 +1084,7 @@ def _counted(tri, ntri, entries, feature, points, k, lo, hi, tol2):
     for k2 in range(lo, k):
         if feature[k2, 0] == _APART or entries[k2] // ntri != g:
             continue
-        if ((points[k2 - lo, 0] - points[k - lo, 0]) ** 2 + (points[k2 - lo, 1] - points[k - lo, 1]) ** 2
-                + (points[k2 - lo, 2] - points[k - lo, 2]) ** 2 <= tol2
+        if (_apart2(points, k2 - lo, k - lo) <= tol2
                 and _local_minimum(tri, ntri, entries, feature, points, k2, lo, hi, tol2)):
             return False
     return True

@@ -237,7 +237,7 @@ def kernel_mesh(meshes, cell: float, near_moving: float = 0.0, near_at_rest: flo
     cell_start = np.concatenate([[0], np.cumsum([len(c) for c in cells])]).astype(np.int64)
     cell_triangles = np.array([k for c in cells for k in c], np.int64)
     return _kernels.Mesh(
-        vertices=v, triangles=t, normal=np.concatenate(normal).astype(float), corners=v[t].reshape(-1, 9),
+        triangles=t, normal=np.concatenate(normal).astype(float), corners=v[t].reshape(-1, 9),
         owner=np.concatenate(owner),
         friction=np.array([m.friction for m in meshes], float),
         rolling_friction=np.array([m.rolling_friction for m in meshes], float), velocity=velocity,
